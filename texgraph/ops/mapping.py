@@ -320,12 +320,14 @@ A zero q gives (½, ½).""",
 
 
 # ================================================================ cube maps
-def _cube_face(ev, r):
+def cube_face_coords(r: np.ndarray) -> np.ndarray:
+    """``(s, t, face)`` of directions ``r`` (``(..., 3)``), in r's float type: the numpy definition
+    of ``cube_face``, which cube-map sampling (:mod:`texgraph.textures.cube`) shares."""
     x, y, z = r[..., 0], r[..., 1], r[..., 2]
     axis = dominant_axis(r)
     major = np.where(axis == 2, z, np.where(axis == 1, y, x))
     neg = major < 0
-    face = (2 * axis + neg).astype(ev.dtype)
+    face = (2 * axis + neg).astype(r.dtype)
     # The sc and tc columns of GL 4.6 table 8.19, per face: +X −X +Y −Y +Z −Z.
     sc = np.where(axis == 2, np.where(neg, -x, x), np.where(axis == 1, x, np.where(neg, z, -z)))
     tc = np.where(axis == 1, np.where(neg, -z, z), -y)
@@ -335,6 +337,10 @@ def _cube_face(ev, r):
     s = np.where(zero, 0.5, 0.5 * (sc / safe + 1))
     t = np.where(zero, 0.5, 0.5 * (tc / safe + 1))
     return _vec(s, t, face)
+
+
+def _cube_face(ev, r):
+    return cube_face_coords(np.asarray(r, dtype=ev.dtype))
 
 
 def _cube_face_d(d, node, dargs):

@@ -1,6 +1,7 @@
 """Textures on GL (moderngl): uploading a texture with its own pyramid, the hardware sampler state,
 and sampling arbitrary coordinate arrays on GL with either GLSL path (for cross-checks and
-benchmarks).
+benchmarks).  A cube map is a 2D array of six layers on the explicit path and a seamless GL cube
+map on the hardware path.
 
 Every level of the interpreter's pyramid is uploaded as RGBA32F (missing channels 0, alpha 1), so
 both backends read the same working-space texels at every level; GL never builds its own mips.
@@ -20,7 +21,9 @@ from . import glsl
 from .sampling import Sampler
 from .texture import Texture
 
-_TARGET = {"1d": 0x0DE1, "2d": 0x0DE1, "3d": 0x806F, "2darray": 0x8C1A}
+_TARGET = {"1d": 0x0DE1, "2d": 0x0DE1, "3d": 0x806F, "2darray": 0x8C1A, "cube": 0x8C1A}
+_CUBE_MAP, _CUBE_FACE0 = 0x8513, 0x8515  # GL_TEXTURE_CUBE_MAP, _POSITIVE_X (faces follow in GL order)
+_CUBE_SEAMLESS = 0x884F  # GL_TEXTURE_CUBE_MAP_SEAMLESS
 _WRAP_PARAMS = (0x2802, 0x2803, 0x8072)  # GL_TEXTURE_WRAP_S, _T, _R
 _WRAP_GL = {"repeat": 0x2901, "mirror": 0x8370, "clamp": 0x812F, "border": 0x812D}
 _MIN_FILTER, _MAG_FILTER, _BORDER_COLOR = 0x2801, 0x2800, 0x1004
@@ -53,6 +56,8 @@ class _GL:
         self.tex_parameterf = fn("glTexParameterf", u, u, f)
         self.tex_parameterfv = fn("glTexParameterfv", u, u, ctypes.POINTER(f))
         self.tex_sub_image_3d = fn("glTexSubImage3D", u, i, i, i, i, i, i, i, u, u, p)
+        self.tex_sub_image_2d = fn("glTexSubImage2D", u, i, i, i, i, i, u, u, p)
+        self.enable = fn("glEnable", u)
 
 
 @lru_cache(maxsize=1)
@@ -69,8 +74,11 @@ def _rgba(level: np.ndarray) -> np.ndarray:
     return out
 
 
-def upload(ctx, tex: Texture):
-    """A moderngl texture holding every level of ``tex`` (a 1D texture as a 2D one texel high)."""
+def upload(ctx, tex: Texture, hardware: bool = False):
+    """A moderngl texture holding every level of ``tex`` (a 1D texture as a 2D one texel high; a
+    cube map as a 2D array of its six faces, or with ``hardware`` as a GL cube map)."""
+    if hardware and tex.kind == "cube":
+        return _upload_cube(ctx, tex)
     base = _rgba(tex.levels[0])
     s, h, w, _ = base.shape
     if tex.kind in ("1d", "2d"):
@@ -99,15 +107,42 @@ def upload(ctx, tex: Texture):
     return gltex
 
 
+def _upload_cube(ctx, tex: Texture):
+    """A GL cube map of ``tex``'s six faces at every level (face f is GL's POSITIVE_X + f)."""
+    base = _rgba(tex.levels[0])
+    n = base.shape[1]
+    gltex = ctx.texture_cube((n, n), 4, base.tobytes(), dtype="f4")
+    gltex.build_mipmaps(0, tex.level_count - 1)  # allocates every level; each is overwritten below
+    gl = _gl()
+    gltex.use(0)
+    for d in range(1, tex.level_count):
+        level = _rgba(tex.levels[d])
+        for f in range(6):
+            face = np.ascontiguousarray(level[f])
+            gl.tex_sub_image_2d(_CUBE_FACE0 + f, d, 0, 0, face.shape[1], face.shape[0], 0x1908, 0x1406,
+                                face.ctypes.data_as(ctypes.c_void_p))
+    gl.tex_parameteri(_CUBE_MAP, _BASE_LEVEL, 0)
+    gl.tex_parameteri(_CUBE_MAP, _MAX_LEVEL, tex.level_count - 1)
+    gl.tex_parameteri(_CUBE_MAP, _MIN_FILTER, 0x2700)
+    gl.tex_parameteri(_CUBE_MAP, _MAG_FILTER, _NEAREST)
+    return gltex
+
+
 def apply_sampler(gltex, kind: str, sampler: Sampler) -> None:
     """Set ``gltex``'s sampler state for the hardware path: wrap per axis (and the border colour),
     min/mag filter with the mip mode, and anisotropy ``a_max``."""
     if sampler.filter not in HARDWARE_FILTERS:
         raise ValueError(f"the hardware sampler has no '{sampler.filter}' interpolation; "
                          f"it has {', '.join(HARDWARE_FILTERS)}")
-    target = _TARGET[kind]
+    target = _CUBE_MAP if kind == "cube" else _TARGET[kind]
     gl = _gl()
     gltex.use(0)
+    if kind == "cube":  # seamless (moderngl turns it on; so do we), with no wrap or border
+        gl.enable(_CUBE_SEAMLESS)
+        gl.tex_parameteri(target, _MIN_FILTER, _MIN[(sampler.filter, sampler.mip)])
+        gl.tex_parameteri(target, _MAG_FILTER, _NEAREST if sampler.filter == "nearest" else _LINEAR)
+        gl.tex_parameterf(target, _MAX_ANISOTROPY, float(sampler.anisotropy))
+        return
     # a 1D texture is 2D one texel high: clamped in v
     wraps = sampler.wraps(1) + ("clamp",) if kind == "1d" else sampler.wraps(3 if kind == "3d" else 2)
     for param, w in zip(_WRAP_PARAMS, wraps):
@@ -119,9 +154,10 @@ def apply_sampler(gltex, kind: str, sampler: Sampler) -> None:
     gl.tex_parameterf(target, _MAX_ANISOTROPY, float(sampler.anisotropy))
 
 
-_COORD = {"1d": "c.x", "2d": "c.xy", "3d": "c.xyz", "2darray": "c.xyz"}
-_DERIV = {"1d": ".x", "2d": ".xy", "3d": ".xyz", "2darray": ".xy"}
-_WRAP_UNIFORM = {"1d": "tg_wrap.x", "2d": "tg_wrap.xy", "3d": "tg_wrap", "2darray": "tg_wrap.xy"}
+_COORD = {"1d": "c.x", "2d": "c.xy", "3d": "c.xyz", "2darray": "c.xyz", "cube": "c.xyz"}
+_DERIV = {"1d": ".x", "2d": ".xy", "3d": ".xyz", "2darray": ".xy", "cube": ".xyz"}
+_WRAP_UNIFORM = {"1d": "tg_wrap.x", "2d": "tg_wrap.xy", "3d": "tg_wrap", "2darray": "tg_wrap.xy",
+                 "cube": "tg_wrap.x"}
 
 
 def shader(kind: str, hardware: bool) -> str:
@@ -135,7 +171,7 @@ def shader(kind: str, hardware: bool) -> str:
 uniform sampler2D tg_coords;
 uniform sampler2D tg_dx;
 uniform sampler2D tg_dy;
-uniform {glsl.SAMPLER_TYPE[kind]} tg_tex;
+uniform {(glsl.HARDWARE_SAMPLER_TYPE if hardware else glsl.SAMPLER_TYPE)[kind]} tg_tex;
 uniform int tg_levels;
 uniform ivec3 tg_wrap;
 uniform int tg_filter;
@@ -173,7 +209,7 @@ def sample_gl(tex: Texture, sampler: Sampler, coords: Sequence, dx: Sequence | N
     are drawn as that grid (row 0 at the bottom), so that neighbouring points share pixel quads,
     as a real mapping's do; any other shape is drawn in rows of 256."""
     ctx = context()
-    dims = {"1d": 1, "2d": 2, "3d": 3, "2darray": 2}[tex.kind]
+    dims = {"1d": 1, "2d": 2, "3d": 3, "2darray": 2, "cube": 3}[tex.kind]
     zeros = [0.0] * dims
     dx, dy = list(dx if dx is not None else zeros), list(dy if dy is not None else zeros)
     arrays = np.broadcast_arrays(*[np.asarray(a, dtype=np.float32) for a in list(coords) + dx + dy])
@@ -196,7 +232,7 @@ def sample_gl(tex: Texture, sampler: Sampler, coords: Sequence, dx: Sequence | N
     inputs = [ctx.texture((w, h), 4, grid(flat[:ncoords]), dtype="f4"),
               ctx.texture((w, h), 4, grid(flat[ncoords:ncoords + dims]), dtype="f4"),
               ctx.texture((w, h), 4, grid(flat[ncoords + dims:]), dtype="f4")]
-    gltex = upload(ctx, tex)
+    gltex = upload(ctx, tex, hardware)
     target = ctx.texture((w, h), 4, dtype="f4")
     fbo = ctx.framebuffer(color_attachments=[target])
     try:
@@ -207,7 +243,8 @@ def sample_gl(tex: Texture, sampler: Sampler, coords: Sequence, dx: Sequence | N
             t.use(unit)
             _set(program, name, unit)
         codes = glsl.WRAP_CODE
-        wraps = [codes[x] for x in sampler.wraps(dims)] + [codes["clamp"]] * (3 - dims)
+        wraps = [codes[x] for x in sampler.wraps(1 if tex.kind == "cube" else dims)]
+        wraps += [codes["clamp"]] * (3 - len(wraps))
         _set(program, "tg_levels", tex.level_count)
         _set(program, "tg_wrap", tuple(wraps))
         _set(program, "tg_filter", glsl.FILTER_CODE[sampler.filter])

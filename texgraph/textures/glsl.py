@@ -12,6 +12,11 @@ Two paths, one signature style:
   exist there; clamp to border needs desktop GL or ES 3.2, and linear filtering of float32 textures
   needs ``OES_texture_float_linear`` on ES.
 
+A cube map is a ``sampler2DArray`` of six layers in GL's face order on the explicit path
+(``tg_tex_sample_cube(t, levels, dir, dx, dy, filter, mip, a_max)``: seamless taps need a
+``texelFetch`` of any face, and cube maps have no wrap or border); the hardware path's
+``samplerCube`` is ``tg_tex_hw_cube(t, dir, dx, dy)``.
+
 A 1D texture is a ``sampler2D`` one texel high (ESSL has no ``sampler1D``): the call passes
 ``vec2(u, 0.5)``, ``vec2(du, 0.0)`` and wrap clamp to edge in v.  Under ESSL 3.00 a shader that
 declares a ``sampler3D`` or ``sampler2DArray`` must give it a precision (:data:`ESSL_PRECISION`).
@@ -25,9 +30,11 @@ from .sampling import FILTERS, MIPS, WRAPS, Sampler
 WRAP_CODE = {name: i for i, name in enumerate(WRAPS)}
 FILTER_CODE = {name: i for i, name in enumerate(FILTERS)}
 MIP_CODE = {name: i for i, name in enumerate(MIPS)}
-SAMPLER_TYPE = {"1d": "sampler2D", "2d": "sampler2D", "3d": "sampler3D", "2darray": "sampler2DArray"}
-_SUFFIX = {"1d": "2d", "2d": "2d", "3d": "3d", "2darray": "2darray"}
-_AXES = {"1d": 1, "2d": 2, "3d": 3, "2darray": 2}
+SAMPLER_TYPE = {"1d": "sampler2D", "2d": "sampler2D", "3d": "sampler3D", "2darray": "sampler2DArray",
+                "cube": "sampler2DArray"}
+HARDWARE_SAMPLER_TYPE = {**SAMPLER_TYPE, "cube": "samplerCube"}
+_SUFFIX = {"1d": "2d", "2d": "2d", "3d": "3d", "2darray": "2darray", "cube": "cube"}
+_AXES = {"1d": 1, "2d": 2, "3d": 3, "2darray": 2, "cube": 1}  # a cube map's wrap is unused
 ESSL_PRECISION = "precision highp sampler3D;\nprecision highp sampler2DArray;"
 
 
@@ -76,6 +83,11 @@ def call(kind: str, texture: str, coord: str, dx: str, dy: str, modes: dict[str,
         coord, dx, dy = f"vec2({coord}, 0.5)", f"vec2({dx}, 0.0)", f"vec2({dy}, 0.0)"
         wrap = f"ivec2({wrap}, 2)"
     name = "tg_" + helper(kind, hardware)
+    if kind == "cube":
+        if hardware:
+            return f"{name}({texture}, {coord}, {dx}, {dy})"
+        return (f"{name}({texture}, {levels}, {coord}, {dx}, {dy}, {modes['filter']}, {modes['mip']}, "
+                f"{modes['anisotropy']})")
     if hardware:
         return f"{name}({texture}, {coord}, {dx}, {dy}, {wrap})"
     return (f"{name}({texture}, {levels}, {coord}, {dx}, {dy}, {wrap}, {modes['filter']}, {modes['mip']}, "

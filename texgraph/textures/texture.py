@@ -13,6 +13,13 @@ Kinds and how their texels are laid out (``levels[l]`` is ``(slices, height, wid
 ``2darray``
     every subimage is a layer, chosen by an integer index; each layer has its own 2D pyramid
     (layers are never filtered together).
+``cube``
+    six square faces of one size, in GL's order +X, −X, +Y, −Y, +Z, −Z (slice ``f`` is face
+    ``f`` of ``cube_face``); each face has its own 2D pyramid, as an array's layers do.  Unlike
+    every other kind, row ``j`` of a face is GL's ``t = (j + ½)/n`` with row 0 the **top** row of
+    the face's file, as GL takes cube faces; :mod:`~texgraph.textures.cube` samples it.  A path
+    with ``{face}`` names six files (``{face}`` replaced by px, nx, py, ny, pz, nz); a path without
+    it is one file of six subimages in that order.
 """
 from __future__ import annotations
 
@@ -28,9 +35,10 @@ from . import pyramid
 from .errors import TextureError
 from .images import read_image
 
-KINDS = ("1d", "2d", "3d", "2darray")
+KINDS = ("1d", "2d", "3d", "2darray", "cube")
+FACES = ("px", "nx", "py", "ny", "pz", "nz")  # GL's face order, as {face} spells them
 # Array axes of (slices, height, width, channels) that each kind's pyramid filters.
-_FILTERED_AXES = {"1d": (2,), "2d": (1, 2), "3d": (0, 1, 2), "2darray": (1, 2)}
+_FILTERED_AXES = {"1d": (2,), "2d": (1, 2), "3d": (0, 1, 2), "2darray": (1, 2), "cube": (1, 2)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,13 +57,14 @@ class Texture:
 
     def _spatial(self, shape: tuple[int, ...]) -> tuple[int, ...]:
         s, h, w, _ = shape
-        return {"1d": (w,), "2d": (w, h), "3d": (w, h, s), "2darray": (w, h)}[self.kind]
+        return {"1d": (w,), "2d": (w, h), "3d": (w, h, s), "2darray": (w, h), "cube": (w, h)}[self.kind]
 
     @staticmethod
     def from_array(texels: np.ndarray, kind: str = "2d", colorspace: str = color.WORKING_SPACE,
                    path: str | None = None, nonfinite: int = 0) -> "Texture":
         """A texture of working-space ``texels``: ``(height, width, channels)`` for 1D and 2D,
-        ``(slices, height, width, channels)`` for 3D and arrays; row 0 is the bottom row."""
+        ``(slices, height, width, channels)`` for 3D, arrays and cube maps (six faces); row 0 is
+        the bottom row (for a cube face: GL's t = 0, the top row of its file)."""
         if kind not in KINDS:
             raise ValueError(f"unknown texture kind {kind!r}; expected one of {', '.join(KINDS)}")
         a = np.asarray(texels, dtype=np.float32)
@@ -67,6 +76,8 @@ class Texture:
             raise ValueError(f"a {kind} texture has one slice, not {a.shape[0]}")
         if kind == "1d" and a.shape[1] != 1:
             raise ValueError(f"a 1d texture is one texel high, not {a.shape[1]}")
+        if kind == "cube" and (a.shape[0] != 6 or a.shape[1] != a.shape[2]):
+            raise ValueError(f"a cube map has six square faces, not texels of shape {a.shape}")
         if not np.all(np.isfinite(a)):
             raise ValueError("texels must be finite (the loader replaces NaN and Inf)")
         return Texture(kind, pyramid.build(a, _FILTERED_AXES[kind]), colorspace, path, nonfinite)
@@ -93,24 +104,39 @@ def load(path: str | Path, kind: str = "2d", *, colorspace: str | None = None,
          data: bool = False) -> Texture:
     """The texture in ``path`` (read once and cached by path, modification time, kind and colour
     handling; the pyramid is built with it).  ``colorspace`` overrides the file's colour space,
-    ``data`` marks a data map (raw, no conversion).  Raises
+    ``data`` marks a data map (raw, no conversion).  A cube map's path may name its six faces with
+    ``{face}`` (see the module docstring).  Raises
     :class:`~texgraph.textures.errors.TextureError`."""
     if kind not in KINDS:
         raise ValueError(f"unknown texture kind {kind!r}; expected one of {', '.join(KINDS)}")
-    resolved = os.path.abspath(path)
-    try:
-        st = os.stat(resolved)
-        stamp = (st.st_mtime_ns, st.st_size)
-    except OSError:
-        stamp = (0, 0)  # missing: _load raises the diagnostic (and errors are never cached)
-    return _load(resolved, str(path), stamp, kind, colorspace, data, color.config_name(),
+    stamps = tuple(_stamp(f) for f in files(path, kind))
+    return _load(os.path.abspath(path), str(path), stamps, kind, colorspace, data, color.config_name(),
                  color.WORKING_SPACE)
 
 
+def files(path: str | Path, kind: str) -> list[str]:
+    """The files a texture of ``kind`` declared with ``path`` reads: a cube map's six faces when
+    the path holds ``{face}``, else the path itself."""
+    shown = str(path)
+    if kind == "cube" and "{face}" in shown:
+        return [shown.replace("{face}", f) for f in FACES]
+    return [shown]
+
+
+def _stamp(path: str) -> tuple[int, int]:
+    try:
+        st = os.stat(path)
+        return st.st_mtime_ns, st.st_size
+    except OSError:
+        return 0, 0  # missing: _load raises the diagnostic (and errors are never cached)
+
+
 @lru_cache(maxsize=64)
-def _load(resolved: str, shown: str, stamp: tuple[int, int], kind: str, colorspace: str | None,
-          data: bool, config: str, working: str) -> Texture:
+def _load(resolved: str, shown: str, stamps: tuple[tuple[int, int], ...], kind: str,
+          colorspace: str | None, data: bool, config: str, working: str) -> Texture:
     # Read through the path as given, so that messages show it; ``resolved`` only keys the cache.
+    if kind == "cube":
+        return _load_cube(shown, colorspace, data)
     image = read_image(shown, all_subimages=kind in ("3d", "2darray"), colorspace=colorspace,
                        data=data)
     px = image.texels
@@ -119,6 +145,36 @@ def _load(resolved: str, shown: str, stamp: tuple[int, int], kind: str, colorspa
                            hint="declare it as a 2D texture")
     return Texture.from_array(px if kind in ("3d", "2darray") else px[0], kind, image.colorspace,
                               shown, image.nonfinite)
+
+
+_FACE_HINT = "a cube map's path names six files through {face} (px, nx, py, ny, pz, nz) or one file of six subimages"
+
+
+def _load_cube(shown: str, colorspace: str | None, data: bool) -> Texture:
+    """Six faces, each read (and colour-converted) on its own, checked square and equal, with
+    rows turned back to the file's order: a cube face's first row is GL's t = 0."""
+    paths = files(shown, "cube")
+    if len(paths) == 1:
+        image = read_image(shown, all_subimages=True, colorspace=colorspace, data=data)
+        if image.texels.shape[0] != 6:
+            raise TextureError(f"cube map '{shown}' has {image.texels.shape[0]} subimage"
+                               f"{'s' if image.texels.shape[0] != 1 else ''}; a cube map has six",
+                               hint=_FACE_HINT)
+        faces, names, images = list(image.texels), [f"subimage {k} of '{shown}'" for k in range(6)], [image]
+    else:
+        images = [read_image(p, colorspace=colorspace, data=data) for p in paths]
+        faces, names = [im.texels[0] for im in images], [f"'{p}'" for p in paths]
+    for face, name in zip(faces, names):
+        h, w, c = face.shape
+        if w != h:
+            raise TextureError(f"cube face {name} is {w}x{h}; cube faces are square", hint=_FACE_HINT)
+        if face.shape != faces[0].shape:
+            raise TextureError(f"cube face {name} is {w}x{h} with {c} channel{'s' if c != 1 else ''}, "
+                               f"face {names[0]} is {faces[0].shape[1]}x{faces[0].shape[0]} with "
+                               f"{faces[0].shape[2]}", hint="the six faces of a cube map match")
+    texels = np.stack(faces)[:, ::-1]  # back to the file's row order: row 0 is t = 0
+    return Texture.from_array(texels, "cube", images[0].colorspace, shown,
+                              sum(im.nonfinite for im in images))
 
 
 def cache_clear() -> None:
