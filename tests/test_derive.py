@@ -192,14 +192,24 @@ REFUSING = [n for n in PUBLIC if hasattr(all_ops()[n].derivative, "reason")]
 DIFFERENTIABLE = [n for n in PUBLIC if n not in REFUSING]
 
 
-@pytest.mark.parametrize("name", REFUSING)
-def test_an_op_that_refuses_says_why_at_its_call(name):
+@pytest.mark.parametrize("name", REFUSING or ["perlin"])
+def test_an_op_that_refuses_says_why_at_its_call(name, monkeypatch):
+    if not REFUSING:  # every public op has a rule now: check the refusal with one made to refuse
+        from texgraph.ops.registry import not_differentiable
+
+        monkeypatch.setattr(all_ops()[name], "derivative", not_differentiable("a reason for the test"))
     head, expr = public_case(name)
     with pytest.raises(CompileError) as e:
         compile_text(head + f"output f: float = dx({expr})\n", "r.tg")
     (d,) = e.value.diagnostics
     assert d.message == f"cannot differentiate '{name}': {all_ops()[name].derivative.reason}"
     assert d.span.line == head.count("\n") + 1 and d.notes
+
+
+# Ops whose rule is a difference across the pixel rather than the limit (docs/derivatives.md,
+# 'sample'): their central difference is taken with the rule's own step, half a pixel either side,
+# at which it is the rule itself, at every pixel.
+PIXEL_DIFFERENCE = {"sample"}
 
 
 @pytest.mark.parametrize("name", DIFFERENTIABLE)
@@ -209,6 +219,13 @@ def test_every_public_op_matches_central_differences(name):
     # half of the pixels must qualify, so that the check cannot pass by excluding them.
     g = public_graph(name)
     base = f64(g)
+    if name in PIXEL_DIFFERENCE:
+        for axis, (ox, oy), size in (("x", (1, 0), W), ("y", (0, 1), H)):
+            h = 0.5 / size
+            fd = (f64(g, h * ox, h * oy)["f"] - f64(g, -h * ox, -h * oy)["f"]) / (2 * h)
+            scale = max(1.0, np.abs(fd).max())
+            assert (np.abs(base[f"f{axis}"] * size - fd) <= RTOL * scale).all(), (name, axis)
+        return
     for axis, (ox, oy), size in (("x", (1, 0), W), ("y", (0, 1), H)):
         fd = [(f64(g, s * ox, s * oy)["f"] - f64(g, -s * ox, -s * oy)["f"]) / (2 * s) for s in (STEP, 2 * STEP)]
         scale = max(1.0, np.abs(fd[0]).max())
@@ -227,6 +244,9 @@ def test_every_public_ops_derivative_agrees_on_gl(gl_context, name):
 def test_every_op_is_exercised():
     used = {n.op for _, expr, t in CASES for n in graph_of(expr, t).nodes}
     used |= {n.op for name in DIFFERENTIABLE for n in public_graph(name).nodes}
+    # 'effect' (the scene pass's marker, the identity) is differentiated in every scene that
+    # filters a texture: tests/test_scene.py checks those derivatives against finite differences.
+    used |= {"effect"}
     # dx, dy, filterwidth are lowered away (tested below); the ops that refuse are checked for
     # their diagnostic instead, and none of CASES asks for second derivatives of noise.
     assert set(all_ops()) - used - set(REFUSING) == set(derive.LOWERED)
@@ -259,7 +279,7 @@ def test_seeds_of_a_bake():
         px, py = dt(1) / dt(W), dt(1) / dt(H)
         assert (r["a"] == (px, 0)).all() and (r["b"] == (0, py)).all()
         assert (r["c"] == (px, 0, 0)).all() and (r["d"] == (0, py, 0)).all()
-    assert set(SEEDS) == {s for pair in DERIVATIVES.values() for s in pair}
+    assert set(SEEDS) == {s for pair in DERIVATIVES.values() if pair for s in pair}
 
 
 def test_seeds_on_gl_are_the_interpreters(gl_context):

@@ -52,7 +52,7 @@ def test_corrupt_file_is_reported_at_its_declaration(tmp_path):
 def test_a_bad_kind_is_a_syntax_error_at_the_kind(tmp_path):
     (d,) = diagnostics(f'texture t: 4d = "{NPOT}"\noutput o: rgba = sample(t, uv)\n', tmp_path)
     assert (d.span.line, d.span.col) == (1, 12)
-    assert d.message == "unexpected '4', expected a texture kind (1d, 2d, 3d or 2darray)"
+    assert d.message == "unexpected '4', expected a texture kind (1d, 2d, 3d, 2darray or cube)"
 
 
 def test_a_kind_the_file_cannot_be_is_reported(tmp_path):

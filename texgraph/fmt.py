@@ -208,6 +208,9 @@ class _Printer:
         if isinstance(d, ast.Param):
             head = f"param {d.name}: {d.type.name} = "
             value = d.default
+        elif isinstance(d, ast.SceneDecl):
+            head = f"{d.kind} {d.name} = "
+            value = d.call
         else:
             assert isinstance(d, (ast.Let, ast.Output))
             keyword = "let" if isinstance(d, ast.Let) else "output"
@@ -236,6 +239,8 @@ class _Printer:
     def _setting_item(self, st: ast.TextureSetting) -> _Item:
         if st.value is None:
             text = st.name
+        elif isinstance(st.value, tuple):  # one mode per axis
+            text = f"{st.name}: ({', '.join(st.value)})"
         elif st.name == "colorspace" or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", st.value):
             text = f'{st.name}: "{st.value}"'
         else:
@@ -346,6 +351,8 @@ class _Printer:
             return e.text.lower(), comments
         if isinstance(e, ast.Bool):
             return ("true" if e.value else "false"), comments
+        if isinstance(e, ast.String):
+            return f'"{e.text}"', comments
         if isinstance(e, ast.Name):
             return e.name, comments
         if isinstance(e, ast.Vector):
@@ -432,7 +439,7 @@ def _shape(node):
     if dataclasses.is_dataclass(node):
         return (type(node).__name__,) + tuple(
             _shape(getattr(node, f.name)) for f in dataclasses.fields(node)
-            if not f.name.endswith("span"))
+            if not f.name.endswith(("span", "spans")))
     if isinstance(node, (list, tuple)):
         return tuple(_shape(x) for x in node)
     return node

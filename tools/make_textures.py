@@ -20,6 +20,17 @@ nan_inf.exr          16x16 RGB half EXR, scene-linear, with one NaN and one +Inf
 sky.hdr              32x16 Radiance HDR: a sky gradient with a sun of radiance 50
 slices3.exr          8x8 RGB float EXR with 3 subimages: the slices of a 3D texture (or the
                      layers of a 2D array), each a different pattern
+atlas_tiles.tif      16x16 RGB 8-bit TIFF with 4 pages, sRGB: the layers of a 2D array of floor
+                     tiles (0 paving stones, 1 wooden planks, 2 grass, 3 glazed ceramic)
+atlas_ids.png        8x8 grey 8-bit data map: per texel, the code of the layer that covers that
+                     cell of the floor (a path, a deck and a ceramic corner in grass)
+room_{face}.png      six 64x64 RGB 8-bit faces of a cube map, face = px nx py ny pz nz (GL's order
+                     +X -X +Y -Y +Z -Z), top row first (GL's t = 0): four walls of distinct
+                     colours, a light ceiling (+Y) and a dark floor (-Y), each with an 8-texel grid
+                     of 1-texel lines so that seams show, and a white dot near s = t = 0
+sky_latlong.exr      256x128 RGB half EXR, scene-linear: a lat-long sky (as `latlong` maps it)
+                     with a horizon-to-zenith gradient, a dark ground and a sun of radiance 1000
+                     at azimuth 40 degrees (towards +x from -z), elevation 30 degrees
 """
 from __future__ import annotations
 
@@ -119,6 +130,86 @@ def normals(height: np.ndarray, strength: float = 4.0) -> np.ndarray:
     return 0.5 + 0.5 * n
 
 
+def atlas_tiles(n: int = 16) -> list[np.ndarray]:
+    """The four layers of the atlas example, each tileable across its edges."""
+    x, y = grid(n, n)
+    grain = hash2(x, y, seed=4)[..., None]
+    # 0: paving stones, 2x2 per tile, each its own grey, with dark joints.
+    stone = np.array([0.52, 0.50, 0.47]) * (0.8 + 0.4 * hash2(x // 8, y // 8, seed=5)[..., None])
+    joint = ((x % 8 == 7) | (y % 8 == 7))[..., None]
+    stones = np.where(joint, np.array([0.22, 0.21, 0.20]), stone + 0.06 * (grain - 0.5))
+    # 1: planks four texels wide, each its own tone, with grain along them.
+    tone = hash2(x // 4, 0 * y, seed=6)[..., None]
+    planks = np.array([0.45, 0.28, 0.14]) * (0.8 + 0.35 * tone) * (0.9 + 0.2 * np.sin(y[..., None] * np.pi / 4 + 3 * tone))
+    planks = np.where((x % 4 == 3)[..., None], np.array([0.16, 0.10, 0.05]), planks)
+    # 2: grass: green value noise.
+    grass = np.array([0.20, 0.42, 0.12]) * (0.7 + 0.6 * value_noise(n, n, 4)[..., None]) + 0.04 * (grain - 0.5)
+    # 3: glazed ceramic: a blue square in a white frame.
+    frame = ((x % 16 < 2) | (y % 16 < 2))[..., None]
+    ceramic = np.where(frame, np.array([0.92, 0.92, 0.88]), np.array([0.10, 0.25, 0.62]) + 0.03 * grain)
+    return [np.clip(layer, 0.0, 1.0) for layer in (stones, planks, grass, ceramic)]
+
+
+def atlas_ids(n: int = 8) -> np.ndarray:
+    """The layer codes of the atlas example's floor, row 0 at the top."""
+    x, y = grid(n, n)
+    ids = np.full((n, n), 2)                    # grass
+    ids[(y == 4) | (x == 2)] = 0                # a paved path
+    ids[(x >= 5) & (y <= 2)] = 1                # a wooden deck, top right
+    ids[(x <= 1) & (y >= 6)] = 3                # a ceramic corner, bottom left
+    return ids
+
+
+def room_faces(n: int = 64) -> list[np.ndarray]:
+    """The room's six faces, each top row first (a cube face's file stores GL's t = 0 first)."""
+    x, y = grid(n, n)
+    # +X brick red, -X blue, +Y ceiling, -Y floor, +Z green, -Z ochre
+    tones = [(0.75, 0.35, 0.30), (0.30, 0.55, 0.75), (0.90, 0.88, 0.82), (0.25, 0.22, 0.20),
+             (0.40, 0.65, 0.35), (0.80, 0.70, 0.35)]
+    lines = ((x % 8 == 0) | (y % 8 == 0))[..., None]
+    dot = ((x >= 2) & (x < 6) & (y >= 2) & (y < 6))[..., None]
+    faces = []
+    for k, tone in enumerate(tones):
+        grain = 0.04 * (hash2(x, y, seed=10 + k) - 0.5)
+        base = np.array(tone) * (1.0 + grain[..., None])
+        ink = np.full(3, 0.7 if k == 3 else 0.08)  # light lines on the dark floor
+        faces.append(np.clip(np.where(dot, 1.0, np.where(lines, ink, base)), 0.0, 1.0))
+    return faces
+
+
+def latlong_sky(w: int = 256, h: int = 128) -> np.ndarray:
+    """A lat-long sky, top row first: row 0 is the zenith; column c is the azimuth
+    φ = 2π(c + ½)/w − π, the direction (sin φ cos e, sin e, −cos φ cos e), as ``latlong`` maps it."""
+    x, y = grid(w, h)
+    elevation = np.pi / 2 - (y + 0.5) / h * np.pi
+    azimuth = (x + 0.5) / w * 2 * np.pi - np.pi
+    up = np.clip(np.sin(elevation), 0.0, 1.0)[..., None]
+    sky = np.array([0.85, 0.9, 1.0]) * (1 - up) + np.array([0.25, 0.45, 0.9]) * up
+    px = np.where((elevation > 0)[..., None], sky, np.array([0.18, 0.16, 0.14]))
+    e, a = np.radians(30.0), np.radians(40.0)
+    sun = np.array([np.sin(a) * np.cos(e), np.sin(e), -np.cos(a) * np.cos(e)])
+    ce = np.cos(elevation)
+    d = np.stack([np.sin(azimuth) * ce, np.sin(elevation), -np.cos(azimuth) * ce], -1)
+    angle = np.arccos(np.clip(d @ sun, -1.0, 1.0))
+    glow = 1000.0 * np.exp(-(angle / 0.02) ** 2) + 2.0 * np.exp(-(angle / 0.25) ** 2)
+    return px + glow[..., None]
+
+
+def globe(w: int = 256, h: int = 128) -> np.ndarray:
+    """An equirectangular planet for spherical mapping: land and sea from tileable value noise,
+    ice caps by latitude, and a graticule every 30°, so that seams and poles show."""
+    x, y = grid(w, h)
+    land = 0.55 * value_noise(w, h, 8) + 0.3 * value_noise(w, h, 16) + 0.15 * value_noise(w, h, 32)
+    lat = 90 - (y + 0.5) * 180 / h
+    lon = (x + 0.5) * 360 / w
+    sea = np.array([0.05, 0.16, 0.38])
+    ground = np.array([0.20, 0.38, 0.12]) + 0.25 * (land[..., None] - 0.5) * np.array([1.0, 0.6, 0.3])
+    rgb = np.where((land > 0.52)[..., None], ground, sea)
+    rgb = np.where((np.abs(lat) > 72)[..., None], np.array([0.92, 0.94, 0.96]), rgb)
+    lines = (np.abs((lat + 0.5) % 30 - 0.5) < 0.71) | (np.abs((lon + 0.7) % 30 - 0.7) < 0.71)
+    return np.clip(np.where(lines[..., None], np.array([0.85, 0.8, 0.6]), rgb), 0.0, 1.0)
+
+
 def main(argv: list[str]) -> int:
     out = Path(argv[1]) if len(argv) > 1 else ROOT / "examples" / "textures"
     out.mkdir(parents=True, exist_ok=True)
@@ -152,6 +243,12 @@ def main(argv: list[str]) -> int:
               np.stack([np.full(x.shape, 0.5), ((x + y) % 2).astype(float), (y + 0.5) / 8], axis=-1),
               np.stack([1 - (x + 0.5) / 8, np.full(x.shape, 0.25), np.full(x.shape, 1.0)], axis=-1)]
     write(out / "slices3.exr", slices, "float", "lin_rec709_scene")
+    write(out / "atlas_tiles.tif", atlas_tiles(), "uint8")
+    write(out / "atlas_ids.png", (atlas_ids() / 255.0)[..., None], "uint8")
+    for face, px in zip(("px", "nx", "py", "ny", "pz", "nz"), room_faces()):
+        write(out / f"room_{face}.png", px, "uint8")
+    write(out / "sky_latlong.exr", latlong_sky(), "half", "lin_rec709_scene")
+    write(out / "globe.png", globe(), "uint8")
     return 0
 
 

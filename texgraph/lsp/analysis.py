@@ -120,10 +120,11 @@ class Document:
         if syntax:
             return syntax
         if graph is not None:
+            found = list(graph.warnings)
             try:
                 optimise(graph)
             except CompileError as e:
-                found = e.diagnostics
+                found += e.diagnostics
         return found
 
     def _place(self, d: Diagnostic) -> Diagnostic:
@@ -179,6 +180,9 @@ class Document:
                     self._walk(e, self._top_lookup)
             elif isinstance(d, (ast.Let, ast.Output)):
                 self._walk(d.value, self._top_lookup)
+            elif isinstance(d, ast.SceneDecl):
+                for e in [*d.call.args, *(k.value for k in d.call.kwargs)]:
+                    self._walk(e, self._top_lookup)
             elif isinstance(d, ast.Fn):
                 self._index_fn(self.fns[id(d)])
         self.occurrences.sort(key=lambda o: (o.span.line, o.span.col))
@@ -269,6 +273,8 @@ class Document:
             found = "" if target.is_file() else " (not found)"
             return Definition(d.path, "import", Span(str(target), 1, 1, 1, 1), None, f'import "{d.path}"',
                               f"`{target}`{found}")
+        if isinstance(d, ast.SceneDecl):  # camera, light, environment, material, object
+            return Definition(d.name, d.kind, d.name_span, None, f"{d.kind} {d.name} = {d.call.callee}(...)")
         kind = type(d).__name__.lower()
         t = self._global_type(d)
         detail = f"{kind} {d.name}" + (f": {t}" if t else "")

@@ -19,14 +19,38 @@ from ..lang import ast
 from ..textures import glsl as texglsl
 from ..textures.sampling import MAX_ANISOTROPY
 from ..types import COLOR, FLOAT, RGBA, VEC2, VEC3, VEC4
-from .registry import get, not_differentiable, op
+from .registry import get, op
 
 F = "image"
 
 # Coordinate components per texture kind (a 2D array's layer is the third).
-COORD_WIDTH = {"1d": 1, "2d": 2, "3d": 3, "2darray": 3}
+COORD_WIDTH = {"1d": 1, "2d": 2, "3d": 3, "2darray": 3, "cube": 3}  # a cube map: a direction
 # Declaration settings that become defaults of these parameters of 'sample'.
 DEFAULTABLE = ("wrap", "filter", "mip")
+# Axes that take a wrap mode of their own, per texture kind (a 2D array's layer has none).
+WRAP_AXES = {"1d": ("u",), "2d": ("u", "v"), "3d": ("u", "v", "w"), "2darray": ("u", "v")}
+
+
+def wrap_modes(names: list[tuple[str | None, Span]], span: Span, kind: str, what: str) -> str | tuple[str, ...]:
+    """The wrap attribute of one mode per axis, ``(repeat, clamp)``: each ``(name, span)`` checked
+    against the modes (a name of None is an expression written there) and their number against the
+    axes of a ``kind`` texture.  ``what`` names the setting in messages (``'wrap' of 'sample'``).
+    Equal modes give the single mode, so ``wrap: (clamp, clamp)`` and ``wrap: clamp`` are one node."""
+    for name, at in names:
+        if name not in textures.WRAPS:
+            raise CompileError(Diagnostic(f"{what} is one of {', '.join(textures.WRAPS)} per axis; "
+                                          f"got {name or 'an expression'}", at,
+                                          hint=did_you_mean(name, textures.WRAPS) if name else None))
+    if kind == "cube":
+        raise CompileError(Diagnostic(f"{what}: a cube map has no wrap mode (its faces join seamlessly)", span))
+    axes = WRAP_AXES.get(kind, ())
+    if len(names) != len(axes):
+        expected = f"{len(axes)} ({', '.join(axes)})" if axes else "one mode, not one per axis"
+        raise CompileError(Diagnostic(f"{what} on a {kind} texture takes {expected}; got {len(names)} modes",
+                                      span, hint=f"e.g. wrap: ({', '.join(['repeat'] * len(axes))})"
+                                      if len(axes) > 1 else "give one mode, e.g. wrap: clamp"))
+    modes = tuple(name for name, _ in names)
+    return modes[0] if len(set(modes)) == 1 else modes
 
 
 def sampler(node) -> textures.Sampler:
@@ -62,15 +86,33 @@ def _sample_glsl(g, node, args):
     ref = node.attr("tex")
     tex = ref.texture
     g.helper(texglsl.helper(tex.kind), user=node.op)
-    sw = {"1d": "x", "2d": "xy", "3d": "xyz", "2darray": "xy"}[tex.kind]
+    sw = {"1d": "x", "2d": "xy", "3d": "xyz", "2darray": "xy", "cube": "xyz"}[tex.kind]
     d = (args["ddx"], args["ddy"]) if tex.kind != "2darray" else (f"{args['ddx']}.{sw}", f"{args['ddy']}.{sw}")
     return texglsl.call(tex.kind, g.texture_name(ref.name), args["uv"], *d,
                         texglsl.literals(sampler(node), tex.kind), str(tex.level_count))
 
 
+def _sample_derivative(d, node, dargs):
+    """The central difference of the filtered lookup across the pixel, at the same footprint:
+    ``sample(uv + ½·∂uv) − sample(uv − ½·∂uv)`` with ``∂uv`` the coordinate's derivative along
+    the direction (docs/derivatives.md).  The footprint is held, as hardware holds one level of
+    detail across a 2×2 quad, so its change (the derivative of ``ddx``, ``ddy``) is not asked for."""
+    duv = dargs[0]
+    if duv is None:
+        return None  # the coordinate does not move: neither does the lookup
+    uv, ddx, ddy = node.args
+    half = d.mul(duv, d.const(0.5))
+    attrs = node.attr_dict
+    ahead = d.op("sample", (d.add(uv, half), ddx, ddy), node.type, **attrs)
+    behind = d.op("sample", (d.sub(uv, half), ddx, ddy), node.type, **attrs)
+    return d.sub(ahead, behind)
+
+
 def _check(attrs):
     if not 1 <= attrs["aniso"] <= MAX_ANISOTROPY:
         return "aniso", f"'aniso' of 'sample' is 1 (isotropic) to {MAX_ANISOTROPY}, not {attrs['aniso']}"
+    if attrs["tex"].texture.kind == "cube" and attrs["wrap"] != "repeat":
+        return "wrap", f"a cube map has no wrap mode (its filtering is seamless); got wrap {attrs['wrap']}"
     return None
 
 
@@ -80,10 +122,13 @@ op("sample",
    "aniso: const int = 1, border: const rgba = (0, 0, 0, 0)) -> rgba",
    """The texture `tex` at coordinate `uv`, filtered over the pixel's footprint; RGBA in the working space.
 
-`uv` is a float for a 1d texture, a vec2 for 2d, a vec3 for 3d, and (u, v, layer) for a 2darray
-(the layer is rounded to the nearest whole index and clamped). Parametric space is normalised:
+`uv` is a float for a 1d texture, a vec2 for 2d, a vec3 for 3d, (u, v, layer) for a 2darray
+(the layer is rounded to the nearest whole index and clamped), and a direction for a cube map
+(GL's faces and tie rule, as `cube_face`; filtering is seamless across faces, and `wrap` and
+`border` do not apply). Parametric space is normalised:
 texel centres sit at (i + ½)/size. Channels the image lacks read 0 and alpha 1, so a grey map's
-value is `.r` (the border colour too keeps only the image's channels). `wrap` (repeat, mirrored repeat, clamp to edge, clamp to the `border` colour) and
+value is `.r` (the border colour too keeps only the image's channels). `wrap` (repeat, mirrored repeat, clamp to edge, clamp to the `border` colour;
+one mode for every axis, or one per axis, `wrap: (repeat, clamp)` for u and v) and
 `filter` (nearest; bilinear; bicubic, the Catmull–Rom kernel; sharp, cosine-weighted; smooth,
 16 radially weighted taps) follow docs/textures.md. `mip` picks none (level 0), the nearest level
 or a blend of the two nearest (trilinear) by λ = log2 of the footprint in texels; `aniso` > 1
@@ -92,10 +137,13 @@ to the texture declaration's settings when it gives them.
 
 The footprint comes from `ddx` and `ddy`, the coordinate's change from one pixel to the next
 along x and y: when not given, the compiler's exact derivatives `dx(uv)` and `dy(uv)` (for a
-2darray, of u and v only). Both backends filter explicitly with the same taps and weights.""",
+2darray, of u and v only). Both backends filter explicitly with the same taps and weights.
+
+`dx(sample(...))` (and `dy`) is the difference of two lookups half a pixel either side at the same
+footprint, `sample(uv + ½·dx(uv)) − sample(uv − ½·dx(uv))` (docs/derivatives.md): what bump
+mapping from a height map needs.""",
    numpy=_sample_numpy, glsl=_sample_glsl, family=F, accuracy="transcendental", check_attrs=_check,
-   derivative=not_differentiable("a sampled texture has no derivative rule; differentiate the "
-                                 "coordinate instead"))
+   derivative=_sample_derivative)
 
 
 # ================================================================ layers built on images
