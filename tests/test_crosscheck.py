@@ -176,7 +176,7 @@ def test_json_is_one_object_of_the_documented_shape(gl_context):
     data = json.loads(result.stdout)
     assert data["pass"] is True and data["backends"] == ["cpu", "gl"]
     assert isinstance(data["renderer"], str) and data["renderer"]
-    assert [o["name"] for o in data["outputs"]] == ["albedo", "height", "normal", "flow"]
+    assert [o["name"] for o in data["outputs"]] == ["albedo", "height", "bent", "flow"]
     for o in data["outputs"]:
         assert {"name", "max_abs", "rmse", "over_fraction", "tolerance"} <= set(o)
         assert all(isinstance(o[k], float) for k in ("max_abs", "rmse", "over_fraction", "tolerance"))

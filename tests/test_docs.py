@@ -45,7 +45,7 @@ def worked_values() -> list[tuple[str, tuple[float, ...]]]:
     return rows
 
 
-DOCS = [LANGUAGE, ROOT / "README.md"]
+DOCS = [LANGUAGE, ROOT / "README.md", ROOT / "docs" / "scenes.md"]
 
 
 def test_docs_have_examples():
@@ -59,7 +59,7 @@ def test_every_tg_block_compiles(doc, tmp_path):
     blocks = tg_blocks(doc)
     for name, src in blocks:
         (tmp_path / name).write_text(src, encoding="utf-8")
-    libraries = {name for name, src in blocks if not re.search(r"^\s*output\b", src, re.M)}
+    libraries = {name for name, src in blocks if not re.search(r"^\s*(output|object)\b", src, re.M)}
     imported = {m for _, src in blocks for m in re.findall(r'^import "([^"]+)"', src, re.M)}
     assert libraries <= imported, f"library blocks nobody imports: {sorted(libraries - imported)}"
     for name, src in blocks:

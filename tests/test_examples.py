@@ -12,6 +12,7 @@ import pytest
 from texgraph.backends import interp
 from texgraph.backends.glsl import TARGETS, generate
 from texgraph.pipeline import compile_file
+from texgraph.scene import render as scene_render
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = sorted((ROOT / "examples").glob("*.tg"))
@@ -20,12 +21,14 @@ STAGE = {"glsl330": [], "glsl450": ["-V"], "essl300": []}
 
 def test_there_are_examples():
     assert len(EXAMPLES) >= 8
+    scenes = [p for p in EXAMPLES if p.stem.startswith("scene_")]
+    assert len(scenes) >= 7  # one per projection, and the filters side by side
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
 def test_example_bakes_finite(path):
     graph = compile_file(path).graph
-    images = interp.evaluate(graph, 24, 24)
+    images = interp.evaluate(graph, 24, 24, extra=scene_render.mesh_records(graph, 24, 24, "cpu"))
     assert set(images) == set(graph.outputs)
     for name, img in images.items():
         assert np.isfinite(img).all(), name

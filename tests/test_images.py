@@ -187,7 +187,8 @@ def test_a_failing_encode_leaves_no_temp_file_and_keeps_the_old_image(tmp_path, 
 def test_openimageio_refusals_raise_and_leave_nothing(tmp_path, monkeypatch):
     """A real OpenImageIO error (PNG holds at most 4 channels) is raised, not ignored, and the
     atomic writer removes its temporary file."""
-    monkeypatch.setattr(images, "encode", lambda px, t, fmt: (np.zeros((2, 2, 5), np.float32), list("RGBAX"), "data"))
+    monkeypatch.setattr(images, "encode", lambda px, t, fmt, view=None: (np.zeros((2, 2, 5), np.float32),
+                                                                        list("RGBAX"), "data"))
     with pytest.raises(CompileError, match="png does not support 5-channel images"):
         images.write_image(tmp_path / "x.png", ramp(2, 2, 4), VEC4)
     assert list(tmp_path.iterdir()) == []

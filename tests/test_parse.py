@@ -2,6 +2,8 @@
 of every node.  (Programs that must not parse are in test_errors.py.)"""
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from texgraph.diagnostics import Span
@@ -157,6 +159,7 @@ def test_keywords_come_from_the_grammar():
     words = keywords()
     assert {"let", "param", "output", "fn", "import", "return", "if", "then", "else", "and", "or", "not",
             "true", "false", "in", "float", "vec2", "vec3", "vec4", "color", "rgba", "int", "bool"} <= words
+    scene_words = re.search(r"SCENE_KIND\.\d+: /\(([a-z|]+)\)", grammar_text()).group(1).split("|")
     for w in words | CONTEXTUAL_KEYWORDS:
-        assert f'"{w}"' in grammar_text()
+        assert f'"{w}"' in grammar_text() or w in scene_words
     assert not words & CONTEXTUAL_KEYWORDS  # those stay usable as names

@@ -38,6 +38,11 @@ INTERNAL_SYNTAX = {
     "select_lt": "dx(min(uv.x * 3, uv.y)) * 24", "perlin_gradient": "dx(perlin(position * 3)) * 24",
     "value_noise_gradient": "dy(value_noise(position * 3 + (0.25, 0.5, 0.75))) * 24",
 }
+# Internal ops only the scene pass builds: a whole scene file each (the scene's output is 'color').
+INTERNAL_SCENES = {
+    "effect": "camera c = perspective(eye: (0, 0, 3))\nlight l = directional(direction: (0, 0, -1))\n"
+              "material m = surface(albedo: (uv.x, uv.y, 0.5))\nobject o = sphere(material: m)\n",
+}
 
 
 def _call(op: OpDef) -> str:
@@ -87,7 +92,7 @@ def test_every_glsl_helper_dependency_exists():
 
 def test_every_internal_op_is_reachable_from_syntax():
     hidden = {name for name, op in all_ops().items() if op.hidden}
-    missing = hidden - set(INTERNAL_SYNTAX)
+    missing = hidden - set(INTERNAL_SYNTAX) - set(INTERNAL_SCENES)
     assert not missing, f"internal ops without a cross-check expression here: {sorted(missing)}"
 
 
@@ -109,3 +114,11 @@ def test_internal_op_crosscheck(name, gl_context):
         assert any(n.op == name for n in graph.nodes), f"{name} does not appear in {src!r}"
     report = crosscheck(graph, 24, 24)
     assert report.passed, (src, [o.to_json() for o in report.outputs])
+
+
+@pytest.mark.parametrize("name", sorted(INTERNAL_SCENES))
+def test_internal_scene_op_crosscheck(name, gl_context):
+    graph = compile_text(INTERNAL_SCENES[name], f"{name}.tg").graph
+    assert any(n.op == name for n in graph.nodes), f"{name} does not appear in the scene"
+    report = crosscheck(graph, 24, 24)
+    assert report.passed, [o.to_json() for o in report.outputs]

@@ -42,7 +42,8 @@ SAMPLES = {
     "COMPARE": (["==", "!=", "<=", ">=", "<", ">"], "keyword.operator.comparison."),
     "ADD_OP": (["+", "-"], "keyword.operator.arithmetic."),
     "MUL_OP": (["*", "/", "%"], "keyword.operator.arithmetic."),
-    "TEXTURE_KIND": (["1d", "2d", "3d", "2darray"], "storage.type."),
+    "TEXTURE_KIND": (["1d", "2d", "3d", "2darray", "cube"], "storage.type."),
+    "SCENE_KIND": (["camera", "light", "environment", "material", "object"], "keyword.declaration."),
 }
 OPERATOR_TERMINALS = ("COMPARE", "ADD_OP", "MUL_OP")
 TYPE_WORDS = {TERMINALS[s.name].pattern.value for r in LARK.rules if r.origin.name == "type" for s in r.expansion}
@@ -132,7 +133,9 @@ def test_operator_samples_are_every_operator(name):
 def test_named_terminals_are_highlighted(highlight, name):
     samples, prefix = SAMPLES[name]
     for s in samples:
-        _assert_scope(highlight(s), 0, 0, s, (prefix,), s)
+        # A scene word is a keyword only where it opens a declaration (elsewhere it is a name).
+        text = f"{s} x = f()" if name == "SCENE_KIND" else s
+        _assert_scope(highlight(text), 0, 0, s, (prefix,), text)
 
 
 def test_every_keyword_and_symbol_is_highlighted(highlight):
@@ -171,9 +174,24 @@ def test_builtins_and_definitions(highlight):
     _assert_scope(highlight("p.xy"), 0, 2, "xy", ("variable.other.member.",), "swizzle")
 
 
+_READ: list = []
+
+
+def _record(token):
+    _READ.append(token)
+    return token
+
+
+# The parser's own (contextual) lexer, reporting every token it reads: a word like 'light' is a
+# scene keyword where a declaration starts and a name elsewhere, as the parser reads it.
+_CONTEXTUAL = Lark(grammar_text(), parser="lalr", lexer_callbacks={t.name: _record for t in LARK.terminals})
+
+
 def _lark_tokens(text: str):
-    """Every token lark reads in ``text``, comments included."""
-    return [t for t in LARK.lex(text, dont_ignore=True) if t.type != "WS"]
+    """Every token lark reads in ``text`` while parsing it, comments included."""
+    _READ.clear()
+    _CONTEXTUAL.parse(text)
+    return [t for t in _READ if t.type != "WS"]
 
 
 def _expected(token) -> tuple[str, ...]:

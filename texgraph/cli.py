@@ -17,11 +17,13 @@ from .backends.glsl import TARGETS, generate
 from .commandline import EXIT_OK, EXIT_USER, diagnosing, parse_size, report, set_option, size_option
 from .diagnostics import CompileError, Diagnostic, render_json
 from .fmt import expand, format_bytes, format_file
-from .io import images
+from .io import color, images
+from .scene import render as scene_render
 from .io.atomic import write_text
 from .ir import Graph
 from .lsp import DEFAULT_DEBOUNCE_MS
 from .params import Assignment, check_declared, overrides, parse_assignments
+from .passes import effects
 from .pipeline import compile_file
 
 DEFAULT_TILE = 128  # cpu tiles of 128x128 pixels
@@ -79,7 +81,7 @@ def check(files: tuple[str, ...], fmt: str) -> int:
     diags: list[Diagnostic] = []
     for f in files:
         try:
-            compile_file(f)
+            diags.extend(compile_file(f).graph.warnings)
         except CompileError as e:
             diags.extend(e.diagnostics)
     if fmt == "json":
@@ -102,14 +104,24 @@ def check(files: tuple[str, ...], fmt: str) -> int:
               help="Emit only this output (repeatable); default: every output.")
 @click.option("--dump-ir", is_flag=True,
               help="Print the IR after each pipeline stage to stderr (stdout keeps the GLSL).")
+@click.option("--explain", is_flag=True,
+              help="List on stderr every effect the GLSL includes (lights, intersections, derivatives, "
+                   "mip chains, projections, helpers) and the node that needs it.")
 @diagnosing
 def compile_command(file: str, target: str, out: str | None, standalone: bool, reflect: str | None,
-                    outputs: tuple[str, ...], dump_ir: bool) -> int:
+                    outputs: tuple[str, ...], dump_ir: bool, explain: bool) -> int:
     """Compile FILE to GLSL: one function per output (same input, same bytes)."""
     compiled = compile_file(file, list(outputs) or None, keep_stages=dump_ir)
+    report(compiled.graph.warnings)
     for stage, text in compiled.stages:
         click.echo(f"---- IR after {stage} ----\n{text}", err=True)
     program = generate(compiled.graph, target, standalone=standalone)
+    if explain:
+        found = effects.analyse(compiled.graph)
+        lines = [f"effects included in {file} ({len(found)}):"] + [f"  {e.line()}" for e in found]
+        lines += [f"  GLSL helper '{h}': needed by {', '.join(repr(u) for u in users) or 'the emitter'}"
+                  for h, users in program.helpers.items()]
+        click.echo("\n".join(lines), err=True)
     if out:
         _write_text(out, program.code)
     else:
@@ -210,10 +222,13 @@ def _plan(graphs: list[tuple[str, Graph]], out: str | None, out_dir: str | None,
               help=f"cpu: evaluate in tiles of NxN pixels, bounding memory  [default: {DEFAULT_TILE}]")
 @click.option("--bits", type=click.Choice(["8", "16"]), default=None, help="PNG/TIFF bits per channel  [default: 8]")
 @click.option("--half", is_flag=True, help="EXR: 16-bit half floats instead of 32-bit floats.")
+@click.option("--view", default=None, metavar="VIEW",
+              help="A scene's colour in PNG/TIFF: the OpenColorIO view of the 'sRGB - Display' "
+                   "display  [default: the config's default view]")
 @diagnosing
 def render(files: tuple[str, ...], out: str | None, out_dir: str | None, ext: str | None,
            outputs: tuple[str, ...], size: str, backend: str, precision: str, sets: tuple[str, ...],
-           tile: int | None, bits: str | None, half: bool) -> int:
+           tile: int | None, bits: str | None, half: bool, view: str | None) -> int:
     """Render the outputs of FILEs to images.
 
     With -o IMAGE and one output, that output goes to IMAGE. With several outputs (and no single
@@ -225,7 +240,8 @@ def render(files: tuple[str, ...], out: str | None, out_dir: str | None, ext: st
     EXR keeps values as computed (linear float). PNG and TIFF hold 8 or 16 bits: colour outputs
     (color, rgba) are sRGB-encoded through OpenColorIO, alpha untouched; data outputs (float,
     vec2, vec3, vec4) are written raw; both are clamped to [0, 1]. In PNG and TIFF a vec2 gets a
-    third channel B = 0.
+    third channel B = 0. A scene's 'color' (scene-linear) goes through OpenColorIO's view
+    transform for the sRGB display instead (--view picks the view).
 
     On a terminal, stderr shows a progress bar while the cpu backend works through its tiles.
     With --backend gl and no OpenGL context, the exit status is 2 and the message says what to
@@ -241,6 +257,8 @@ def render(files: tuple[str, ...], out: str | None, out_dir: str | None, ext: st
         assignments = parse_assignments(sets)
     except CompileError as e:
         diags.extend(e.diagnostics)
+    if view is not None and (problem := color.check_view(color.DISPLAY, view)):
+        diags.append(Diagnostic(problem, None))
     if diags:
         raise CompileError(diags)
     ext = ext or "png"
@@ -250,6 +268,7 @@ def render(files: tuple[str, ...], out: str | None, out_dir: str | None, ext: st
     for f in files:
         try:
             graphs.append((f, compile_file(f, list(outputs) or None).graph))
+            report(graphs[-1][1].warnings)
         except CompileError as e:
             report(_placed(e.diagnostics, f))
             failed = True
@@ -264,7 +283,7 @@ def render(files: tuple[str, ...], out: str | None, out_dir: str | None, ext: st
     for f, graph, dests in plans:
         try:
             _render_one(f, graph, dests, w_h, backend, precision, tile, assignments, len(files) > 1,
-                        bit_depth, half)
+                        bit_depth, half, view)
         except CompileError as e:
             report(_placed(e.diagnostics, f))
             failed = True
@@ -282,18 +301,20 @@ def _placed(diags: list[Diagnostic], file: str) -> list[Diagnostic]:
 
 def _render_one(file: str, graph: Graph, dests: dict[str, Path], size: tuple[int, int], backend: str,
                 precision: str, tile: int | None, assignments: list[Assignment], shared_sets: bool,
-                bits: int | None, half: bool) -> None:
+                bits: int | None, half: bool, view: str | None = None) -> None:
     values = overrides(graph, assignments, ignore_unknown=shared_sets)
     w, h = size
+    extra = scene_render.mesh_records(graph, w, h, backend)
     if backend == "gl":
-        pixels = gl.render(graph, w, h, params=values)
+        pixels = gl.render(graph, w, h, params=values, extra=extra)
     else:
         side = tile or DEFAULT_TILE
         with _progress(Path(file).name) as progress:
             pixels = interp.evaluate(graph, w, h, precision=precision, params=values,
-                                     tile_pixels=side * side, progress=progress)
+                                     tile_pixels=side * side, progress=progress, extra=extra)
     for name, path in dests.items():
-        images.write_image(path, pixels[name], graph.output_type(name), bits=bits, half=half)
+        shown = (color.DISPLAY, view) if graph.scene is not None and name == "color" else None
+        images.write_image(path, pixels[name], graph.output_type(name), bits=bits, half=half, view=shown)
         click.echo(f"wrote {path}", err=True)
 
 

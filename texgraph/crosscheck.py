@@ -28,6 +28,7 @@ import numpy as np
 
 from .backends import gl, interp
 from .commandline import EXIT_OK, diagnosing, parse_size, set_option, size_option
+from .inputs import BAKE_CONSTANTS, MESH_INPUTS
 from .ir import Graph, Node
 from .ops.registry import get
 from .params import overrides, parse_assignments
@@ -332,9 +333,60 @@ TEX_COS_ABS = 7.5e-8 + NUMPY_ULP * EPS  # llvmpipe's cos within 7.5e-8 of float6
 TEX_LOG2_ABS = 1.1e-6 + NUMPY_ULP * EPS * 32  # llvmpipe's log2 within 1.1e-6; numpy 4 ulp of λ ≤ 32
 
 
+# Cube maps (docs/textures.md, "Cube maps"): on top of the above, the face coordinates and the
+# footprint come from divisions, 2.5 ulp in GLSL against numpy's ½: s = ½(sc/m + 1) may differ by
+# 2ε, a tap position by 3ε·n texels (n the face size), which moves the result by at most
+# K·3ε·n·R per axis, K = ½ Σ|∂w/∂s| of the filter's weights (bilinear 1, sharp π/2, bicubic
+# Catmull-Rom 1.875, smooth 0.58).  Where an exact comparison decides on a value so computed (the
+# texel of nearest interpolation, the level of nearest-level selection, the anisotropic count and
+# the major axis), a pixel within CUBE_WINDOW of the edge is flagged.
+CUBE_WEIGHT_SLOPE = {"nearest": 0.0, "bilinear": 1.0, "sharp": math.pi / 2, "bicubic": 1.875, "smooth": 0.58}
+CUBE_WINDOW = 16 * EPS  # relative: the squared footprints' rounding (quotient, products, sums)
+
+
+def _sample_cube(s: Site, tex) -> tuple[np.ndarray, np.ndarray]:
+    from .ops.image import sampler as node_sampler
+    from .textures import cube
+
+    node = s.node
+    smp = node_sampler(node)
+    texels = np.concatenate([lv.reshape(-1) for lv in tex.levels])
+    r, m = float(np.ptp(texels)), float(np.max(np.abs(texels)))
+    n = tex.size(0)[0]
+    own = 8 * 2.0**-24 * m * smp.anisotropy + 2 * CUBE_WEIGHT_SLOPE[smp.filter] * 3 * EPS * n * r
+    if smp.filter == "sharp":
+        own += 2 * 0.5 * TEX_COS_ABS * r
+    if smp.mip == "linear":
+        own += 0.5 * (TEX_LOG2_ABS + CUBE_WINDOW) * r
+    shape = np.shape(s.out)[:-1]
+    args = [np.broadcast_to(np.asarray(a, dtype=np.float64), shape + (3,)).reshape(-1, 3) for a in s.args[:3]]
+    fp = cube.footprint(tex, smp.anisotropy, *args)
+    flags = np.zeros(fp.r.shape[0], dtype=bool)
+
+    def near(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return np.abs(a - b) <= CUBE_WINDOW * np.maximum(np.abs(a), np.abs(b))
+
+    if smp.mip == "nearest":
+        for d in range(tex.level_count - 1):
+            flags |= near(fp.r2, 2.0 ** (2 * d + 1))
+    if smp.anisotropy > 1:
+        lo, hi = np.minimum(fp.px, fp.py), np.maximum(fp.px, fp.py)
+        flags |= near(fp.px, fp.py) & (hi > 0)
+        for k in range(1, smp.anisotropy):
+            flags |= near(k * k * lo, hi) & (hi > 0)
+    if smp.filter == "nearest":
+        for k in range(1, smp.anisotropy + 1):
+            idx, c = fp.tap(k)
+            x = c[:, :2] * n
+            flags[idx] |= np.any(np.abs(x - np.round(x)) <= 4 * EPS * n, axis=-1)
+    return np.full(np.shape(s.out), own), flags.reshape(shape)
+
+
 def _sample(s: Site):
     node = s.node
     tex = node.attr("tex").texture
+    if tex.kind == "cube":
+        return _sample_cube(s, tex)
     texels = np.concatenate([lv.reshape(-1) for lv in tex.levels] + [np.asarray(node.attr("border"), float)])
     r, m = float(np.ptp(texels)), float(np.max(np.abs(texels)))
     dims = {"1d": 1, "2d": 2, "3d": 3, "2darray": 2}[tex.kind]
@@ -373,7 +425,13 @@ EXTRAS: dict[str, Callable[[Site], np.ndarray]] = {
 # the derivative seeds 1 / resolution: a 2.5-ulp division, against the interpreter's correctly
 # rounded one).
 INPUT_ERROR: dict[str, float] = {"uv": 3.0, "position": 3.0, "uv_dx": 3.0, "uv_dy": 3.0,
-                                 "position_dx": 3.0, "position_dy": 3.0}
+                                 "position_dx": 3.0, "position_dy": 3.0, "aspect": 3.0,
+                                 "world_position": 3.0, "eye_position": 3.0,
+                                 # literals in main(): the same float32 value on both sides
+                                 **{name: 0.0 for name in BAKE_CONSTANTS},
+                                 # the mesh pass's records reach both backends as the same float32
+                                 # texels (texelFetch of an RGBA32F texture is exact)
+                                 **{name: 0.0 for name in MESH_INPUTS}}
 
 
 def _any_component(mask: np.ndarray, t: Type) -> np.ndarray:
@@ -417,6 +475,44 @@ def _noise_floor(*values: np.ndarray) -> np.ndarray:
     return 64 * 2.0**-52 * sum(np.abs(v) for v in values)
 
 
+# Ops that move values without arithmetic: both backends give the very bits they were given.
+MOVES = frozenset({"select", "select_lt", "swizzle", "construct", "splat", "neg", "effect"})
+
+
+def _inherited_flags(node: Node, args: list["_Value"], args64: list, pixels: int) -> np.ndarray:
+    """The flags a node takes from its arguments.  A choice (``select``, ``select_lt``) takes the
+    flags of its condition and of the side it picks only: what the other side does at a pixel
+    (a missed object's intersection, a branch not taken) cannot reach the result, unless the
+    condition may flip, and then the condition is flagged itself."""
+    def mask(a: "_Value") -> np.ndarray:
+        return np.broadcast_to(np.asarray(a.flagged, dtype=bool), (pixels,))
+
+    if node.op == "select":
+        cond, a, b = args
+        pick = np.broadcast_to(np.asarray(args64[0], dtype=bool), (pixels,))
+        return mask(cond) | np.where(pick, mask(a), mask(b))
+    if node.op == "select_lt":
+        x, y, a, b = args
+        less = np.asarray(args64[0] < args64[1])
+        if less.ndim > 1:  # per component: a pixel whose components choose both sides takes both
+            pick_a, pick_b = less.any(axis=-1), (~less).any(axis=-1)
+        else:
+            pick_a, pick_b = less, ~less
+        pick_a, pick_b = (np.broadcast_to(p, (pixels,)) for p in (pick_a, pick_b))
+        return mask(x) | mask(y) | (pick_a & mask(a)) | (pick_b & mask(b))
+    if node.op in ("and", "or"):
+        # A side that settles the result (false for 'and', true for 'or') and is not itself in
+        # doubt makes the other side's doubt irrelevant.
+        settles = (lambda v: ~v) if node.op == "and" else (lambda v: v)
+        va, vb = (np.broadcast_to(np.asarray(v, dtype=bool), (pixels,)) for v in args64)
+        fa, fb = mask(args[0]), mask(args[1])
+        return (fa & ~(settles(vb) & ~fb)) | (fb & ~(settles(va) & ~fa))
+    out = np.zeros(pixels, dtype=bool)
+    for a in args:
+        out = out | mask(a)
+    return out
+
+
 class _Analysis:
     """Δ and flags for every node of one tile."""
 
@@ -452,9 +548,8 @@ class _Analysis:
             raise LookupError(f"crosscheck has no precision rule for the transcendental op '{node.op}' "
                               "(add it to RULES)")
         generic = rule is None and opdef.accuracy in ("arith", "noise")
-        flagged = np.zeros(self.pixels, dtype=bool)
+        flagged = _inherited_flags(node, args, args64, self.pixels)
         for a, t, a64 in zip(args, types, args64):
-            flagged |= a.flagged
             if t.base == "f":  # GLSL may flush a denormal input to zero: anything may follow
                 tiny = (a64 != 0) & (np.abs(a64) < FLT_MIN)
                 flagged |= _any_component(np.broadcast_to(tiny, _pixel_shape(t, self.pixels)), t)
@@ -524,6 +619,8 @@ class _Analysis:
             return np.zeros(()), None
         if rule is not None:
             return rule(site)
+        if site.node.op in MOVES:  # values copied, not computed: nothing to round
+            return np.zeros(()), None
         if accuracy == "exact":  # exact, or one correctly rounded operation (fract)
             return EPS * np.abs(site.out), None
         # Same operations in the same order on both sides (each family's contract): each side's
@@ -545,7 +642,7 @@ class Bounds:
 
 
 def tolerance(graph: Graph, width: int, height: int, params: dict[str, tuple] | None = None,
-              tile_pixels: int = ANALYSIS_TILE) -> Bounds:
+              tile_pixels: int = ANALYSIS_TILE, extra: dict[str, np.ndarray] | None = None) -> Bounds:
     """The per-pixel bound on |interpreter − GLSL| of every output, and where it is flagged."""
     names = list(graph.outputs)
     roots = [graph.outputs[n] for n in names]
@@ -554,7 +651,7 @@ def tolerance(graph: Graph, width: int, height: int, params: dict[str, tuple] | 
     flags = {n: np.zeros((height, width), dtype=bool) for n in names}
     p32 = interp.param_values(graph, params, np.float32)
     for x0, y0, w, h in interp.tiles(width, height, tile_pixels):
-        ev32 = interp.Eval(np.float32, inputs=interp.bake_inputs(x0, y0, w, h, width, height, np.float32),
+        ev32 = interp.Eval(np.float32, inputs=interp.bake_inputs(x0, y0, w, h, width, height, np.float32, extra),
                            params=p32)
         ev64 = interp.Eval(np.float64, inputs=ev32.inputs, params=p32)
         analysis = _Analysis(graph, ev32, ev64, w * h)
@@ -661,11 +758,16 @@ def compare(name: str, cpu: np.ndarray, gpu: np.ndarray, ref: np.ndarray, tol: n
 def crosscheck(graph: Graph, width: int, height: int, params: dict[str, tuple] | None = None) -> Report:
     """Render every output of ``graph`` with the interpreter (float32), the GL runner and the
     float64 interpreter, and compare the first two against the derived per-pixel tolerance.
-    ``params`` are validated overrides (see :func:`texgraph.params.overrides`)."""
-    cpu = interp.evaluate(graph, width, height, params=params)
-    ref = interp.evaluate(graph, width, height, precision="f64", params=params)
-    gpu = gl.render(graph, width, height, params=params)
-    bounds = tolerance(graph, width, height, params)
+    ``params`` are validated overrides (see :func:`texgraph.params.overrides`).  A scene's mesh
+    pass runs once, on the CPU, and both backends shade its records (the mesh passes themselves
+    are compared in tests/test_mesh.py)."""
+    from .scene import render as scene_render
+
+    extra = scene_render.mesh_records(graph, width, height, "cpu")
+    cpu = interp.evaluate(graph, width, height, params=params, extra=extra)
+    ref = interp.evaluate(graph, width, height, precision="f64", params=params, extra=extra)
+    gpu = gl.render(graph, width, height, params=params, extra=extra)
+    bounds = tolerance(graph, width, height, params, extra=extra)
     outputs = [compare(n, cpu[n], gpu[n], ref[n], bounds.tolerance[n], bounds.flagged[n]) for n in graph.outputs]
     return Report(outputs, gl.renderer(), width, height)
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from .diagnostics import Span
+from .diagnostics import Diagnostic, Span
 from .types import Type
 
 
@@ -87,6 +87,9 @@ class Graph:
     source: str = ""
     imports: list[str] = field(default_factory=list)  # every file imported, directly or not (absolute)
     textures: dict[str, TextureInfo] = field(default_factory=dict)
+    # Diagnostics of severity "warning" the resolver found: the graph compiles; commands print them.
+    warnings: list[Diagnostic] = field(default_factory=list)
+    scene: Any = None  # a texgraph.scene.model.Scene for a scene file (its outputs: texgraph/scene/)
 
     def add(self, op: str, args: tuple[int, ...] | list[int], type: Type, span: Span | None = None,
             **attrs: Any) -> int:
@@ -138,7 +141,8 @@ class Graph:
     def rebuild(self, nodes: list[Node], remap: dict[int, int]) -> "Graph":
         """A graph with ``nodes`` (already renumbered) and outputs moved through ``remap``."""
         return Graph(nodes, {k: remap[v] for k, v in self.outputs.items()}, dict(self.output_spans),
-                     dict(self.params), self.source, list(self.imports), dict(self.textures))
+                     dict(self.params), self.source, list(self.imports), dict(self.textures),
+                     list(self.warnings), scene=self.scene)
 
     def dump(self) -> str:
         """One line per node: ``%id = op(args) {attrs} : type  @ file:line:col``."""

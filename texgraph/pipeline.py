@@ -1,6 +1,8 @@
 """The compiler pipeline, in order, in one place:
 
-    parse (lark → AST) → resolve (names, imports, types → IR) → derive → fold → cse → prune
+    parse (lark → AST) → resolve (names, imports, types → IR) → [scene] → derive → fold → cse → prune
+
+(the scene pass runs for a file that declares a scene: texgraph/scene/assemble.py).
 
 ``compile_file`` runs it; ``dump`` gives the IR after each step (``texgraph compile --dump-ir``).
 """
@@ -15,6 +17,7 @@ from .ir import Graph
 from .lang.parse import parse_file, parse_text
 from .lang.resolve import resolve
 from .passes import cse, derive, fold, prune
+from .scene import assemble
 
 # Each pass: one module, one documented `run(graph) -> graph`.
 PASSES: list[tuple[str, Callable[[Graph], Graph]]] = [
@@ -47,8 +50,14 @@ def select_outputs(graph: Graph, names: list[str] | None) -> Graph:
     return g
 
 
-def optimise(graph: Graph, outputs: list[str] | None = None, keep_stages: bool = False) -> Compiled:
+def optimise(graph: Graph, outputs: list[str] | None = None, keep_stages: bool = False,
+             force_effects: bool = False) -> Compiled:
+    """Run the passes on a resolved graph (``force_effects``: see :func:`texgraph.scene.assemble.run`)."""
     stages = [("resolve", graph.dump())] if keep_stages else []
+    if graph.scene is not None:  # a scene file: camera, objects, materials and shading become one graph
+        graph = assemble.run(graph, force_effects)
+        if keep_stages:
+            stages.append(("scene", graph.dump()))
     graph = select_outputs(graph, outputs)
     for name, run in PASSES:
         graph = run(graph)

@@ -1,8 +1,8 @@
 """Watch mode: render a file, then render it again each time it, a file it imports or an image it
 reads changes.
 
-The files to watch come from the last compile: the root file, every file it imports and every
-image its textures read (so an import or texture added or removed changes what is watched).  A compile that fails prints its diagnostics
+The files to watch come from the last compile: the root file, every file it imports, every
+image its textures read and every mesh its scene loads (so an import or texture added or removed changes what is watched).  A compile that fails prints its diagnostics
 and renders nothing, so the last good image stays; the files named in its diagnostics are
 watched too, so fixing a broken import re-renders.  Events come from watchfiles (inotify and its
 equivalents); on each wake-up, including a periodic one, the files' modification times and sizes
@@ -21,6 +21,7 @@ import watchfiles
 from .commandline import report
 from .diagnostics import CompileError, Diagnostic
 from .ir import Graph
+from .textures.texture import files as texture_files
 
 WAKE_MS = 500  # the periodic wake-up, to compare the files' stamps
 
@@ -57,8 +58,9 @@ class _Session:
             named = {Path(d.span.file).resolve() for d in e.diagnostics if d.span is not None}
             self._watch(self.watched | {p for p in named if p.is_file()}, before)
             return
-        images = {Path(t.ref.path) for t in graph.textures.values()}
-        self._watch({self.root, *(Path(p) for p in graph.imports), *images}, before)
+        images = {Path(f) for t in graph.textures.values() for f in texture_files(t.ref.path, t.texture.kind)}
+        meshes = {Path(o.mesh.path) for o in graph.scene.meshes} if graph.scene is not None else set()
+        self._watch({self.root, *(Path(p) for p in graph.imports), *images, *meshes}, before)
         try:
             self.render(graph)
         except CompileError as e:  # a --set that does not fit the file, an image that cannot be written

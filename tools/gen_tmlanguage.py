@@ -104,8 +104,12 @@ def _declarations(parser: Lark) -> dict[str, str]:
     for r in parser.rules:
         exp = [s.name for s in r.expansion]
         if r.origin.name.endswith("_decl") and len(exp) >= 2 and exp[1] == "NAME":
-            keyword = next(t.pattern.value for t in parser.terminals if t.name == exp[0])
-            names[keyword] = "entity.name.function" if r.origin.name == "fn_decl" else "variable.other.definition"
+            pattern = next(t.pattern for t in parser.terminals if t.name == exp[0])
+            # A word, or a terminal of alternative words (SCENE_KIND: "(camera|light|...)").
+            keywords = [pattern.value] if pattern.type == "str" else \
+                re.match(r"\(([A-Za-z|]+)\)", pattern.value).group(1).split("|")
+            for keyword in keywords:
+                names[keyword] = "entity.name.function" if r.origin.name == "fn_decl" else "variable.other.definition"
     return names
 
 
@@ -122,7 +126,9 @@ def tmlanguage() -> dict:
         {"name": f"comment.block.{SUFFIX}", "begin": r"/\*", "end": r"\*/"},
     ]}
     repo["literals"] = {"patterns": [
-        {**_scope(REGEX_TERMINALS["TEXTURE_KIND"]), "match": _IDENT_BEFORE + terminals["TEXTURE_KIND"].pattern.value},
+        # A kind word called like a function is a name: `cube(room)` is an environment constructor.
+        {**_scope(REGEX_TERMINALS["TEXTURE_KIND"]),
+         "match": _IDENT_BEFORE + terminals["TEXTURE_KIND"].pattern.value + r"(?!\s*\()"},
         {**_scope(REGEX_TERMINALS["STRING"]), "match": terminals["STRING"].pattern.value},
         {**_scope(REGEX_TERMINALS["HEX_COLOR"]), "match": terminals["HEX_COLOR"].pattern.value},
         {**_scope(REGEX_TERMINALS["NUMBER"]),

@@ -9,6 +9,7 @@ from functools import lru_cache
 import numpy as np
 
 from ..diagnostics import CompileError, Diagnostic
+from ..inputs import MESH_INPUTS
 from ..ir import Graph
 from .glsl import Emitter, generate
 
@@ -75,10 +76,11 @@ def _set_uniform(program, name: str, value) -> None:
 
 
 def render(graph: Graph, width: int, height: int, *, params: dict[str, tuple] | None = None,
-           outputs: list[str] | None = None) -> dict[str, np.ndarray]:
+           outputs: list[str] | None = None, extra: dict | None = None) -> dict[str, np.ndarray]:
     """Render the named outputs (all by default) into ``(height, width, channels)`` float32 arrays,
     row 0 at the top, as the interpreter does.  More outputs than the driver has draw buffers
-    (8 on llvmpipe) are rendered in several passes."""
+    (8 on llvmpipe) are rendered in several passes.  ``extra``: renderer inputs (a scene's mesh
+    pass), each a ``(height·width, C)`` array (row 0 at the top) or a moderngl RGBA32F texture."""
     if not (0 < width <= MAX_SIZE and 0 < height <= MAX_SIZE):
         raise CompileError(Diagnostic(f"image size {width}x{height} is outside 1..{MAX_SIZE}", None))
     names = list(outputs or graph.outputs)
@@ -86,8 +88,21 @@ def render(graph: Graph, width: int, height: int, *, params: dict[str, tuple] | 
     per_pass = min(info["GL_MAX_DRAW_BUFFERS"], info["GL_MAX_COLOR_ATTACHMENTS"])
     result: dict[str, np.ndarray] = {}
     for i in range(0, len(names), per_pass):
-        result.update(_render_pass(_with_outputs(graph, names[i:i + per_pass]), width, height, params))
+        result.update(_render_pass(_with_outputs(graph, names[i:i + per_pass]), width, height, params,
+                                   extra or {}))
     return result
+
+
+def _gbuffer_texture(ctx, value, width: int, height: int):
+    """(texture, owned): a renderer input as an RGBA32F texture, GL rows (bottom first)."""
+    if not isinstance(value, np.ndarray):
+        return value, False
+    img = np.zeros((height, width, 4), dtype=np.float32)
+    a = value.reshape(height, width, -1)
+    img[:, :, :a.shape[2]] = a
+    tex = ctx.texture((width, height), 4, np.ascontiguousarray(img[::-1]).tobytes(), dtype="f4")
+    tex.filter = (ctx.NEAREST, ctx.NEAREST)
+    return tex, True
 
 
 def _with_outputs(graph: Graph, names: list[str]) -> Graph:
@@ -96,38 +111,82 @@ def _with_outputs(graph: Graph, names: list[str]) -> Graph:
     return g
 
 
-def _render_pass(graph: Graph, width: int, height: int, params: dict[str, tuple] | None) -> dict[str, np.ndarray]:
+def _render_pass(graph: Graph, width: int, height: int, params: dict[str, tuple] | None,
+                 extra: dict) -> dict[str, np.ndarray]:
     """Every output of ``graph`` (at most one per draw buffer) in one draw."""
-    ctx = context()
-    prog = _build(graph)
-    for name, p in graph.params.items():
-        if name in graph.used_params():
-            _set_uniform(prog.program, f"tg_p_{name}", (params or {}).get(name, p.default))
-    _set_uniform(prog.program, "tg_resolution", (float(width), float(height)))
-    from ..textures import gl as texgl  # it builds on this module (context, VERTEX)
+    with Prepared(graph, width, height, params, extra) as frame:
+        frame.draw()
+        return frame.images()
 
-    names = [name for name, _, _ in Emitter(graph).samplers()]
-    bound = [texgl.upload(ctx, graph.textures[name].texture) for name in names]  # uploads use unit 0
-    for unit, (name, gltex) in enumerate(zip(names, bound)):
-        gltex.use(unit)
-        _set_uniform(prog.program, f"tg_tex_{name}", (unit,))
-    textures = [ctx.texture((width, height), 4, dtype="f4") for _ in prog.outputs]
-    fbo = ctx.framebuffer(color_attachments=textures)
-    try:
-        fbo.use()
-        ctx.viewport = (0, 0, width, height)
-        prog.vao.render(mode=ctx.TRIANGLES, vertices=3)
-        ctx.finish()
+
+class Prepared:
+    """A graph ready to draw: program linked, uniforms set, textures and renderer inputs bound,
+    float targets attached.  ``draw()`` renders a frame (and waits for it), ``images()`` reads the
+    outputs back; what the frame time of a benchmark measures is ``draw()`` alone."""
+
+    def __init__(self, graph: Graph, width: int, height: int, params: dict[str, tuple] | None = None,
+                 extra: dict | None = None):
+        from ..textures import gl as texgl  # it builds on this module (context, VERTEX)
+        from .glsl import gbuffer_sampler
+
+        ctx = self.ctx = context()
+        self.graph, self.width, self.height = graph, width, height
+        self.owned: list = []
+        self.prog = prog = _build(graph)
+        try:
+            for name, p in graph.params.items():
+                if name in graph.used_params():
+                    _set_uniform(prog.program, f"tg_p_{name}", (params or {}).get(name, p.default))
+            _set_uniform(prog.program, "tg_resolution", (float(width), float(height)))
+            names = [name for name, _, _ in Emitter(graph).samplers()]
+            for unit, name in enumerate(names):
+                self.owned.append(texgl.upload(ctx, graph.textures[name].texture))  # uploads use unit 0
+            for unit, (name, gltex) in enumerate(zip(names, self.owned)):
+                gltex.use(unit)
+                _set_uniform(prog.program, f"tg_tex_{name}", (unit,))
+            unit = len(names)
+            for name in graph.used_inputs():
+                if name in MESH_INPUTS:
+                    if name not in (extra or {}):
+                        raise ValueError(f"the graph reads the renderer input '{name}', which was not given")
+                    tex, own = _gbuffer_texture(ctx, extra[name], width, height)
+                    if own:
+                        self.owned.append(tex)
+                    tex.use(unit)
+                    _set_uniform(prog.program, gbuffer_sampler(name), (unit,))
+                    unit += 1
+            self.targets = [ctx.texture((width, height), 4, dtype="f4") for _ in prog.outputs]
+            self.owned.extend(self.targets)
+            self.fbo = ctx.framebuffer(color_attachments=self.targets)
+        except BaseException:
+            self.release()
+            raise
+
+    def draw(self) -> None:
+        self.fbo.use()
+        self.ctx.viewport = (0, 0, self.width, self.height)
+        self.prog.vao.render(mode=self.ctx.TRIANGLES, vertices=3)
+        self.ctx.finish()
+
+    def images(self) -> dict[str, np.ndarray]:
         result = {}
-        for i, name in enumerate(prog.outputs):
-            raw = np.frombuffer(fbo.read(components=4, attachment=i, dtype="f4"), dtype=np.float32)
-            img = raw.reshape(height, width, 4)[::-1]  # GL rows start at the bottom
-            channels = graph.output_type(name).width
+        for i, name in enumerate(self.prog.outputs):
+            raw = np.frombuffer(self.fbo.read(components=4, attachment=i, dtype="f4"), dtype=np.float32)
+            img = raw.reshape(self.height, self.width, 4)[::-1]  # GL rows start at the bottom
+            channels = self.graph.output_type(name).width
             result[name] = np.ascontiguousarray(img[:, :, :channels])
         return result
-    finally:
-        fbo.release()
-        for t in textures + bound:
+
+    def release(self) -> None:
+        if getattr(self, "fbo", None) is not None:
+            self.fbo.release()
+        for t in self.owned:
             t.release()
-        prog.vao.release()
-        prog.program.release()
+        self.prog.vao.release()
+        self.prog.program.release()
+
+    def __enter__(self) -> "Prepared":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__, glsl as helpers_lib
-from ..inputs import ALL_INPUTS
+from ..inputs import ALL_INPUTS, BAKE_ALIASES, BAKE_CONSTANTS, MESH_INPUTS
 from ..ir import Graph, Node
 from ..ops.registry import get
 from ..textures import glsl as texglsl
@@ -219,9 +219,30 @@ _BAKE_SEEDS = {
 }
 
 
+def _bake_surface(name: str) -> str:
+    """The declaration of a surface input in the bake's main() (texgraph/inputs.py)."""
+    if name in BAKE_ALIASES:
+        return f"vec3 tg_{name} = tg_position;"
+    v = BAKE_CONSTANTS[name]
+    return f"vec3 tg_{name} = vec3({', '.join(float_literal(x) for x in v)});"
+
+
+def gbuffer_sampler(name: str) -> str:
+    """The sampler uniform a standalone shader reads renderer input ``name`` from (RGBA32F, one
+    texel per pixel: the scene's mesh pass)."""
+    return f"tg_gbuf_{name}"
+
+
 def _main(graph: Graph, target: str, outputs: dict[str, list[str]]) -> str:
-    """A fragment shader main() baking every output over the unit square (as the interpreter does)."""
+    """A fragment shader main() baking every output over the unit square (as the interpreter does);
+    renderer inputs (a scene's mesh pass) are read from one texture each at the pixel."""
     lines = []
+    taken = {i for inputs in outputs.values() for i in inputs}
+    for name in MESH_INPUTS:
+        if name in taken:
+            lines.append(f"uniform sampler2D {gbuffer_sampler(name)};" if target != "glsl450" else
+                         f"layout(set = 1, binding = {MESH_INPUTS.index(name)}) uniform sampler2D "
+                         f"{gbuffer_sampler(name)};")
     if target == "glsl450":
         lines.append("layout(std140, set = 0, binding = 1) uniform TgBake {\n    vec2 tg_resolution;\n};")
     else:
@@ -231,8 +252,15 @@ def _main(graph: Graph, target: str, outputs: dict[str, list[str]]) -> str:
     lines.append("\nvoid main() {")
     lines.append("    vec2 tg_uv = gl_FragCoord.xy / tg_resolution;")
     lines.append("    vec3 tg_position = vec3(tg_uv, 0.0);")
-    taken = {i for inputs in outputs.values() for i in inputs}
     lines.extend(f"    {line}" for seed, line in _BAKE_SEEDS.items() if seed in taken)
+    lines.extend(f"    {_bake_surface(i)}" for i in (*BAKE_CONSTANTS, *BAKE_ALIASES) if i in taken)
+    if "aspect" in taken:
+        lines.append("    float tg_aspect = tg_resolution.x / tg_resolution.y;")
+    for name in MESH_INPUTS:
+        if name in taken:
+            t = ALL_INPUTS[name][0]
+            fetch = f"texelFetch({gbuffer_sampler(name)}, ivec2(gl_FragCoord.xy), 0)"
+            lines.append(f"    {t.glsl} tg_{name} = {fetch}{'' if t.width == 4 else '.' + 'xyzw'[:t.width]};")
     for name, inputs in outputs.items():
         call = f"{function_name(name)}({', '.join('tg_' + i for i in inputs)})"
         w = graph.output_type(name).width

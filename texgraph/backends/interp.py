@@ -13,6 +13,7 @@ from typing import Callable, Iterator
 
 import numpy as np
 
+from ..inputs import BAKE_ALIASES, BAKE_CONSTANTS
 from ..ir import Graph, Node
 from ..ops.registry import get
 from ..types import Type
@@ -59,9 +60,12 @@ def param_values(graph: Graph, overrides: dict[str, tuple] | None, dtype) -> dic
     return out
 
 
-def bake_inputs(x0: int, y0: int, w: int, h: int, width: int, height: int, dtype) -> dict[str, np.ndarray]:
-    """The inputs (uv, position and their derivative seeds) for the tile whose top-left pixel is
-    (x0, y0) (rows counted from the top)."""
+def bake_inputs(x0: int, y0: int, w: int, h: int, width: int, height: int, dtype,
+                extra: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
+    """The inputs (uv, position, the other surface inputs and the derivative seeds) for the tile
+    whose top-left pixel is (x0, y0) (rows counted from the top).  ``extra`` holds whole-image
+    renderer inputs ``(height·width, C)`` (a scene's mesh pass), of which the tile's pixels are
+    taken."""
     cols = np.arange(x0, x0 + w, dtype=dtype)
     rows_from_bottom = (height - 1 - np.arange(y0, y0 + h)).astype(dtype)
     u = (cols + dtype(0.5)) / dtype(width)
@@ -73,8 +77,14 @@ def bake_inputs(x0: int, y0: int, w: int, h: int, width: int, height: int, dtype
     px, py = dtype(1) / dtype(width), dtype(1) / dtype(height)
     n = uv.shape[0]
     seeds = {"uv_dx": (px, 0), "uv_dy": (0, py), "position_dx": (px, 0, 0), "position_dy": (0, py, 0)}
-    return {"uv": uv, "position": position,
-            **{k: np.broadcast_to(np.array(v, dtype=dtype), (n, len(v))) for k, v in seeds.items()}}
+    out = {"uv": uv, "position": position, "aspect": np.asarray(width / height, dtype=dtype),
+           **{k: np.broadcast_to(np.array(v, dtype=dtype), (n, len(v))) for k, v in seeds.items()},
+           **{k: np.broadcast_to(np.array(v, dtype=dtype), (n, len(v))) for k, v in BAKE_CONSTANTS.items()},
+           **{k: position for k in BAKE_ALIASES}}
+    for name, arr in (extra or {}).items():
+        img = arr.reshape(height, width, -1)[y0:y0 + h, x0:x0 + w]
+        out[name] = np.ascontiguousarray(img.reshape(w * h, -1).astype(dtype, copy=False))
+    return out
 
 
 def tiles(width: int, height: int, tile_pixels: int) -> Iterator[tuple[int, int, int, int]]:
@@ -100,10 +110,10 @@ def schedule(graph: Graph, roots: list[int]) -> tuple[list[Node], dict[int, int]
 
 def evaluate(graph: Graph, width: int, height: int, *, outputs: list[str] | None = None,
              precision: str = "f32", params: dict[str, tuple] | None = None,
-             tile_pixels: int = DEFAULT_TILE,
+             tile_pixels: int = DEFAULT_TILE, extra: dict[str, np.ndarray] | None = None,
              progress: Callable[[int, int], None] | None = None) -> dict[str, np.ndarray]:
     """Render the named outputs (all by default) into ``(height, width, channels)`` arrays; row 0 is
-    the top of the image."""
+    the top of the image.  ``extra``: renderer inputs, see :func:`bake_inputs`."""
     dtype = DTYPES[precision]
     names = list(outputs or graph.outputs)
     roots = [graph.outputs[n] for n in names]
@@ -123,7 +133,7 @@ def evaluate(graph: Graph, width: int, height: int, *, outputs: list[str] | None
             if is_uniform[n.id]:
                 uniform[n.id] = eval_node(ev, graph, n, [uniform[a] for a in n.args])
         for t_index, (x0, y0, w, h) in enumerate(all_tiles):
-            ev.inputs = bake_inputs(x0, y0, w, h, width, height, dtype)
+            ev.inputs = bake_inputs(x0, y0, w, h, width, height, dtype, extra)
             values: dict[int, np.ndarray] = dict(uniform)
             for pos, n in enumerate(order):
                 if not is_uniform[n.id]:

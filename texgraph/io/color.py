@@ -26,6 +26,7 @@ def use_config(path: str | None) -> None:
     _config_path = path
     config.cache_clear()
     _processor.cache_clear()
+    _view_processor.cache_clear()
 
 
 @lru_cache(maxsize=1)
@@ -71,3 +72,36 @@ def decode_hex(text: str) -> tuple[float, ...]:
 def encode_srgb(rgb: np.ndarray) -> np.ndarray:
     """Working-space RGB to sRGB-encoded values, for display-referred 8/16-bit files."""
     return convert(rgb, WORKING_SPACE, SRGB_ENCODED)
+
+
+DISPLAY = "sRGB - Display"
+
+
+def default_view(display: str = DISPLAY) -> str:
+    """The config's default view of ``display`` (the built-in config: ACES 2.0 SDR)."""
+    return config().getDefaultView(display)
+
+
+@lru_cache(maxsize=8)
+def _view_processor(display: str, view: str):
+    t = ocio.DisplayViewTransform(src=WORKING_SPACE, display=display, view=view)
+    return config().getProcessor(t).getOptimizedCPUProcessor(ocio.OPTIMIZATION_LOSSLESS)
+
+
+def check_view(display: str, view: str) -> str | None:
+    """Why ``display``/``view`` cannot be used with the current config, or None."""
+    displays = list(config().getDisplays())
+    if display not in displays:
+        return f"unknown display '{display}'; the config has: {', '.join(displays)}"
+    views = list(config().getViews(display))
+    if view not in views:
+        return f"unknown view '{view}' of '{display}'; it has: {', '.join(views)}"
+    return None
+
+
+def display_view(rgb: np.ndarray, display: str = DISPLAY, view: str | None = None) -> np.ndarray:
+    """Scene-linear working-space RGB through the config's view transform to display-referred
+    values (for 8/16-bit files of a rendered scene)."""
+    a = np.ascontiguousarray(rgb, dtype=np.float32).reshape(-1, 3).copy()
+    _view_processor(display, view or default_view(display)).applyRGB(a)
+    return a.reshape(np.shape(rgb))

@@ -49,9 +49,12 @@ def _interop_id(name: str) -> str:
     return (cs.getInteropID() if cs is not None else "") or name
 
 
-def encode(pixels: np.ndarray, type: Type, fmt: str) -> tuple[np.ndarray, list[str], str]:
+def encode(pixels: np.ndarray, type: Type, fmt: str,
+           view: tuple[str, str | None] | None = None) -> tuple[np.ndarray, list[str], str]:
     """The float pixels, channel names and colour space to hand to OpenImageIO for an output of
-    ``type`` in format ``fmt`` (before quantisation, which OpenImageIO does)."""
+    ``type`` in format ``fmt`` (before quantisation, which OpenImageIO does).  ``view`` (display,
+    view): a colour output of a rendered scene goes through that view transform instead of the
+    plain sRGB encoding."""
     px = np.asarray(pixels, dtype=np.float32)
     if px.ndim == 2:
         px = px[:, :, None]
@@ -61,7 +64,11 @@ def encode(pixels: np.ndarray, type: Type, fmt: str) -> tuple[np.ndarray, list[s
         names = ["Y"] if type.width == 1 else list("RGBA"[:type.width])
         space = _interop_id(color.WORKING_SPACE) if type.is_color else DATA_COLORSPACE
         return np.ascontiguousarray(px), names, space
-    if type.is_color:
+    if type.is_color and view is not None:
+        px = px.copy()
+        px[:, :, :3] = color.display_view(px[:, :, :3], view[0], view[1])
+        space = _interop_id(color.SRGB_ENCODED)
+    elif type.is_color:
         px = px.copy()
         px[:, :, :3] = color.encode_srgb(px[:, :, :3])
         space = _interop_id(color.SRGB_ENCODED)
@@ -104,12 +111,12 @@ def check_depth(path: str | Path, bits: int | None, half: bool) -> None:
 
 
 def write_image(path: str | Path, pixels: np.ndarray, type: Type, *, bits: int | None = None,
-                half: bool = False) -> None:
+                half: bool = False, view: tuple[str, str | None] | None = None) -> None:
     """Write one output's ``(height, width, channels)`` pixels to ``path`` (format by extension);
-    ``bits`` (8 or 16, default 8) is for PNG and TIFF, ``half`` for EXR."""
+    ``bits`` (8 or 16, default 8) is for PNG and TIFF, ``half`` for EXR; ``view`` see :func:`encode`."""
     fmt = file_format(path)
     pixel_type = _pixel_type(fmt, bits, half)
-    data, names, space = encode(pixels, type, fmt)
+    data, names, space = encode(pixels, type, fmt, view)
     h, w, c = data.shape
     spec = oiio.ImageSpec(w, h, c, pixel_type)
     spec.channelnames = tuple(names)

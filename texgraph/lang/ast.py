@@ -41,6 +41,13 @@ class Vector(Expr):
 
 
 @dataclass
+class String(Expr):
+    """A string literal (a file name); only scene constructors take one."""
+
+    text: str  # without the quotes
+
+
+@dataclass
 class ListExpr(Expr):
     items: list[Expr]
 
@@ -127,13 +134,15 @@ class Output(Decl):
 
 @dataclass
 class TextureSetting:
-    """One setting of a texture declaration: ``name: value`` (a string or a bare name), or a bare
-    flag (``data``, ``raw``) whose value is None."""
+    """One setting of a texture declaration: ``name: value`` (a string, a bare name, or a tuple of
+    names, one per axis: ``wrap: (repeat, clamp)``), or a bare flag (``data``, ``raw``) whose value
+    is None."""
 
     name: str
-    value: str | None
+    value: str | tuple[str, ...] | None
     span: Span  # the setting's name
     value_span: Span | None = None
+    item_spans: tuple[Span, ...] = ()  # each name of a tuple value
 
 
 @dataclass
@@ -142,6 +151,14 @@ class Texture(Decl):
     path: str = ""
     path_span: Span | None = None
     settings: list[TextureSetting] = field(default_factory=list)
+
+
+@dataclass
+class SceneDecl(Decl):
+    """``camera|light|environment|material|object NAME = constructor(args)``."""
+
+    kind: str = "object"
+    call: Call | None = None  # the constructor and its arguments
 
 
 @dataclass

@@ -19,10 +19,11 @@ MAX_ERRORS = 20
 # How deeply expressions may nest (each call, operator, swizzle or keyword argument is a level).
 # The tree walks after parsing are recursive; a deeper file gets a diagnostic, not a stack overflow.
 MAX_NESTING = 1000
-_STATEMENT_START = re.compile(r"^(import|param|let|output|fn|texture)\b", re.M)
+_STATEMENT_START = re.compile(r"^(import|param|let|output|fn|texture|camera|light|environment|material|object)\b",
+                              re.M)
 _OPEN = {"(": ")", "[": "]", "{": "}"}
 _CLOSE = {v: k for k, v in _OPEN.items()}
-_DECLARATION_KEYWORDS = ("IMPORT", "PARAM", "LET", "OUTPUT", "FN", "TEXTURE")
+_DECLARATION_KEYWORDS = ("IMPORT", "PARAM", "LET", "OUTPUT", "FN", "TEXTURE", "SCENE_KIND")
 _DECLARATION_STARTS = {"$END", *_DECLARATION_KEYWORDS}
 # How each declaration reads, for the hint of a missing '='.
 _FORMS = {"let": ("bindings", "let name = value"), "output": ("outputs", "output name: type = value"),
@@ -113,13 +114,31 @@ class _ToAst(Transformer):
         return ast.Texture(str(name), self._s(name), self._s(meta), kind=str(kind), path=str(path)[1:-1],
                            path_span=self._s(path), settings=settings[0] if settings else [])
 
+    @v_args(meta=True)
+    def scene_decl(self, meta, c):
+        kind, name, ctor, args = c
+        positional = [a for a in args if not isinstance(a, ast.KeywordArg)]
+        kwargs = [a for a in args if isinstance(a, ast.KeywordArg)]
+        m = self._s(meta)
+        c0 = self._s(ctor)
+        call = ast.Call(Span(self.file, c0.line, c0.col, m.end_line, m.end_col), str(ctor), self._s(ctor), positional, kwargs)
+        return ast.SceneDecl(str(name), self._s(name), self._s(meta), kind=str(kind), call=call)
+
     def texture_settings(self, c):
         return list(c)
 
     def texture_option(self, c):
         name, value = c
+        if isinstance(value, tuple):  # a name_tuple: (span, names)
+            span, names = value
+            return ast.TextureSetting(str(name), tuple(str(n) for n in names), self._s(name), span,
+                                      tuple(self._s(n) for n in names))
         text = str(value)[1:-1] if value.type == "STRING" else str(value)
         return ast.TextureSetting(str(name), text, self._s(name), self._s(value))
+
+    @v_args(meta=True)
+    def name_tuple(self, meta, c):
+        return self._s(meta), list(c)
 
     def texture_flag(self, c):
         return ast.TextureSetting(str(c[0]), None, self._s(c[0]))
@@ -157,6 +176,10 @@ class _ToAst(Transformer):
         return ast.Name(self._s(meta), str(c[0]))
 
     @v_args(meta=True)
+    def string(self, meta, c):
+        return ast.String(self._s(meta), str(c[0])[1:-1])
+
+    @v_args(meta=True)
     def vector(self, meta, c):
         return ast.Vector(self._s(meta), list(c))
 
@@ -185,6 +208,11 @@ class _ToAst(Transformer):
     def keyword_arg(self, c):
         name, value = c
         return ast.KeywordArg(str(name), value, self._s(name))
+
+    @v_args(meta=True)
+    def color_name(self, meta, c):
+        return Token("NAME", "color", line=meta.line, column=meta.column, end_line=meta.end_line,
+                     end_column=meta.end_column)
 
     @v_args(meta=True)
     def binary(self, meta, c):
@@ -219,7 +247,7 @@ class _ToAst(Transformer):
 # Words the grammar uses only where a name cannot stand (a declaration's first word): the contextual
 # lexer reads them as names everywhere else, so they stay usable as names ('texture' is a GLSL
 # built-in's name too, and a common word).
-CONTEXTUAL_KEYWORDS = frozenset({"texture"})
+CONTEXTUAL_KEYWORDS = frozenset({"texture", "camera", "light", "environment", "material", "object"})
 
 
 @lru_cache(maxsize=1)
@@ -236,7 +264,8 @@ def _token_text() -> dict[str, str]:
     names = {t.name: f"'{t.pattern.value}'" for t in parser().terminals if t.pattern.type == "str"}
     names.update(NAME="a name", NUMBER="a number", STRING="a string", HEX_COLOR="a colour",
                  COMPARE="a comparison", ADD_OP="'+' or '-'", MUL_OP="'*', '/' or '%'",
-                 TEXTURE_KIND="a texture kind (1d, 2d, 3d or 2darray)")
+                 TEXTURE_KIND="a texture kind (1d, 2d, 3d, 2darray or cube)",
+                 SCENE_KIND="a scene declaration (camera, light, environment, material or object)")
     return names
 
 
@@ -398,7 +427,8 @@ def _syntax_diagnostic(file: str, text: str, e: UnexpectedInput, tok: Token | No
         return Diagnostic(f"unexpected {_describe(tok)}", span, hint="is an operator or a ',' missing before it?")
     if expected <= _DECLARATION_STARTS:  # a complete declaration, then something that starts none
         return Diagnostic(f"unexpected {_describe(tok)}", span,
-                          hint="declarations start with 'let', 'param', 'output', 'fn' or 'import'")
+                          hint="declarations start with 'let', 'param', 'output', 'fn', 'import', 'texture' "
+                               "or a scene word ('camera', 'light', 'environment', 'material', 'object')")
     exp = _expected(expected)
     return Diagnostic(f"unexpected {_describe(tok)}" + (f", expected {exp}" if exp else ""), span, hint=hint)
 

@@ -17,7 +17,7 @@ from ..inputs import INPUTS
 from ..io.color import decode_hex
 from .. import textures
 from ..ir import Graph, ParamInfo, TextureInfo, TextureRef
-from ..ops.image import COMPOSITES, COORD_WIDTH, Composite
+from ..ops.image import COMPOSITES, COORD_WIDTH, Composite, wrap_modes
 from ..ops.registry import OpDef, OpParam, public_ops
 from ..ops.registry import get as get_op  # operators lower to internal (hidden) ops
 from ..passes.fold import constant_value
@@ -85,16 +85,25 @@ class Resolver:
                 self._guard(lambda d=d: self._check_fn(d), d.name_span)
             elif isinstance(d, ast.Texture) and self.decls.get(d.name) is d:
                 self._guard(lambda d=d: self._texture(d.name), d.name_span)
+        scene_decls = [d for d in module.decls if isinstance(d, ast.SceneDecl) and self.decls.get(d.name) is d]
+        if scene_decls:
+            from ..scene.declare import SceneDeclarer
+
+            try:
+                self.graph.scene = SceneDeclarer(self).declare(scene_decls)
+            except CompileError as e:
+                self.diags.extend(e.diagnostics)
         outputs = [d for d in module.decls if isinstance(d, ast.Output)]
-        if not outputs and not any(d.severity == "error" for d in self.diags):
+        if not outputs and not scene_decls and not any(d.severity == "error" for d in self.diags):
             self.diags.append(Diagnostic("the file declares no output", Span.point(module.path),
                                          hint="add one, e.g. 'output albedo: color = #808080'"))
         for o in outputs:
             if o.name in self.memo:
                 self.graph.outputs[o.name] = self.memo[o.name]
                 self.graph.output_spans[o.name] = o.name_span
-        if self.diags:
-            raise CompileError(_unique(self.diags))
+        if any(d.severity == "error" for d in self.diags):
+            raise CompileError(_unique(self.diags))  # warnings found so far ride along
+        self.graph.warnings = _unique(self.diags)
         self.graph.imports = sorted(str(p) for p in self.modules)
         return self.graph
 
@@ -211,6 +220,8 @@ class Resolver:
         if name in self.poisoned:
             raise _Poisoned()
         d = self.decls[name]
+        if isinstance(d, ast.SceneDecl):
+            raise CompileError(Diagnostic(f"'{name}' is a scene {d.kind}, not a value", use))
         if isinstance(d, ast.Texture):
             raise CompileError(Diagnostic(f"'{name}' is a texture, not a value", use,
                                           hint=f"sample it, e.g. 'sample({name}, uv)'"))
@@ -255,6 +266,29 @@ class Resolver:
             nid = self.graph.add("swizzle", (nid,), t, span, index=tuple(range(t.width)))
         return nid
 
+    def texture_for_scene(self, name: str, span: Span, kind: str, what: str) -> TextureInfo:
+        """The texture ``name`` that a scene declaration (an environment) reads, of ``kind``."""
+        d = self.decls.get(name)
+        if not isinstance(d, ast.Texture):
+            textures_declared = [n for n, x in self.decls.items() if isinstance(x, ast.Texture)]
+            raise CompileError(Diagnostic(f"unknown texture '{name}'", span,
+                                          hint=did_you_mean(name, textures_declared) or
+                                          f"declare it, e.g. 'texture {name}: {kind} = \"...\"'"))
+        info = self._texture(name)
+        if info.texture.kind != kind:
+            raise CompileError(Diagnostic(f"{what} needs a {kind} texture; '{name}' is {info.texture.kind}",
+                                          span, notes=[("declared here", d.name_span)]))
+        return info
+
+    def reads_input(self, material, name: str) -> bool:
+        """Whether any channel of ``material`` (already resolved) reads the built-in input ``name``."""
+        from ..scene.model import channel_output
+
+        roots = [self.graph.outputs[channel_output(material.name, c)] for c in material.channels
+                 if channel_output(material.name, c) in self.graph.outputs]
+        return any(self.graph.nodes[n].op == "input" and self.graph.nodes[n].attr("name") == name
+                   for n in self.graph.reachable(roots))
+
     def _texture(self, name: str) -> TextureInfo:
         """The texture declared as ``name``, loaded on first use (a bad image is a diagnostic at
         its declaration)."""
@@ -266,11 +300,17 @@ class Resolver:
         colorspace, data, defaults = None, False, {}
         try:
             for s in d.settings:
+                if isinstance(s.value, tuple) and s.name in ("colorspace", "filter", "mip"):
+                    raise CompileError(Diagnostic(f"'{s.name}' of a texture is one value, not one per axis",
+                                                  s.value_span, hint="only 'wrap' takes one mode per axis"))
                 if s.name in ("data", "raw") and s.value is None:
                     data = True
                 elif s.name == "colorspace" and s.value is not None:
                     colorspace = s.value
-                elif s.name in TEXTURE_DEFAULTS and s.value is not None:
+                elif s.name == "wrap" and isinstance(s.value, tuple):
+                    defaults["wrap"] = wrap_modes(list(zip(s.value, s.item_spans)), s.value_span, d.kind,
+                                                  "'wrap' of a texture")
+                elif s.name in TEXTURE_DEFAULTS and isinstance(s.value, str):
                     choices = next(p for p in self.ops["sample"].params if p.name == s.name).choices
                     if s.value not in choices:
                         raise CompileError(Diagnostic(f"'{s.name}' of a texture is one of {', '.join(choices)}; "
@@ -290,6 +330,8 @@ class Resolver:
                 tex = textures.load(_display(path), d.kind, colorspace=colorspace, data=data)
             except textures.TextureError as e:
                 raise e.at(d.span) from None
+            if tex.nonfinite:
+                self.diags.append(_nonfinite_warning(d, tex.nonfinite))
         except CompileError:
             self.poisoned.add(name)
             raise
@@ -441,6 +483,9 @@ class Resolver:
                                e.span, "'if ... then ... else'")
         if isinstance(e, ast.Call):
             return self._call(e, scope)
+        if isinstance(e, ast.String):
+            raise CompileError(Diagnostic("a string is not a value", e.span,
+                                          hint="strings name files: in 'import', 'texture' and mesh(...)"))
         raise AssertionError(f"unhandled expression {e!r}")  # pragma: no cover
 
     def _expect_bool(self, nid: int, span: Span, what: str) -> int:
@@ -682,6 +727,9 @@ class Resolver:
                     attrs[p.name] = dict(tex.defaults).get(p.name, p.default) if tex else p.default
                 elif isinstance(a, ast.Name) and a.name in p.choices:
                     attrs[p.name] = a.name
+                elif tex is not None and p.name == "wrap" and isinstance(a, ast.Vector):
+                    names = [(x.name if isinstance(x, ast.Name) else None, x.span) for x in a.items]
+                    attrs[p.name] = wrap_modes(names, a.span, tex.texture.kind, f"'wrap' of '{opdef.name}'")
                 else:
                     got = a.name if isinstance(a, ast.Name) else "an expression"
                     raise CompileError(Diagnostic(f"'{p.name}' of '{opdef.name}' is one of "
@@ -853,6 +901,15 @@ class Resolver:
             except (CompileError, _Poisoned, RecursionError):
                 out.append(None)
         return out
+
+
+def _nonfinite_warning(d: ast.Texture, count: int) -> Diagnostic:
+    """The warning that the loader replaced ``count`` NaN or infinite channel values of ``d``'s file:
+    not a failure (every texel is finite after it), but the image is not what it says."""
+    values = "value" if count == 1 else "values"
+    return Diagnostic(f"texture file '{d.path}' has {count} NaN or infinite channel {values}; NaN reads as 0 "
+                      f"and ±Inf as ± the largest finite value of the file's pixel type", d.path_span or d.span,
+                      severity="warning", hint="docs/textures.md, 'NaN and Inf'; fix the image to silence this")
 
 
 def _unique(diags: list[Diagnostic]) -> list[Diagnostic]:

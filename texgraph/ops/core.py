@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..inputs import DERIVATIVES, SEEDS
+from ..inputs import DERIVATIVES, HELD, SEEDS
 from .registry import PIECEWISE_CONSTANT, DerivativeError, op
 
 F = "core"
@@ -34,7 +34,7 @@ def _input(ev, *, name):
 def _input_d(d, node, dargs):
     """An input's derivative is its seed; a seed's own is zero (constant across a pixel)."""
     name = node.attr("name")
-    if name in SEEDS:
+    if name in SEEDS or name in HELD or (name in DERIVATIVES and DERIVATIVES[name] is None):
         return None
     if name not in DERIVATIVES:
         raise DerivativeError(f"the input '{name}' has no derivative seeds")

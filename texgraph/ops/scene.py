@@ -1,0 +1,67 @@
+"""Scene ops: the marker the scene pass puts on each effect it builds, and the material-channel
+conversions (docs/scenes.md)."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..types import FLOAT
+from .registry import op
+
+F = "scene"
+
+
+def _effect_d(d, node, dargs):
+    return dargs[0]
+
+
+op("effect", "effect(x: A) -> A",
+   "The value `x`, marked as the result of one effect of a scene (a light, an intersection, the "
+   "tangent frame...): what `texgraph compile --explain` reports. Evaluates to `x`.",
+   numpy=lambda ev, x, *, name: x, glsl=lambda g, node, args: args["x"], family=F, hidden=True,
+   accuracy="exact", derivative=_effect_d)
+
+
+def _clamped_d(d, node, dargs):
+    """−ds inside (0, 1), zero where the clamp holds."""
+    s = node.args[0]
+    t = d.type(s)
+    half = d.const(0.5, t)
+    away = d.op("abs", (d.sub(s, half),), t)
+    return d.select_lt(away, half, d.neg(dargs[0]), None)
+
+
+op("roughness_from_smoothness", "roughness_from_smoothness(smoothness: T) -> T",
+   """Perceptual roughness from a smoothness (gloss) map: `1 − smoothness`, clamped to [0, 1].
+
+Materials take roughness (GGX's α is roughness², docs/scenes.md); a map authored as smoothness, as
+Unity's and many scanned materials are, converts with this op.""",
+   numpy=lambda ev, smoothness: np.clip(1 - smoothness, 0, 1),
+   glsl="clamp(1.0 - {smoothness}, 0.0, 1.0)", family=F,
+   derivative=lambda d, node, dargs: _clamped_d(d, node, dargs))
+
+
+def _decode_normal(ev, rgb):
+    n = rgb * 2 - 1
+    length = np.sqrt(np.sum(n * n, axis=-1, keepdims=True))
+    up = np.zeros_like(n)
+    up[..., 2] = 1
+    return np.where(length > 0, n / np.where(length > 0, length, 1), up)
+
+
+op("normal_from_map", "normal_from_map(rgb: vec3) -> vec3",
+   """A tangent-space unit normal from a normal-map texel: `normalize(2·rgb − 1)` (+z where that is zero).
+
+Normal maps store x, y, z in [−1, 1] as colours in [0, 1] (read them as data: `texture n: 2d =
+"..." (data)`); the result is what a material's `normal` channel takes.""",
+   numpy=_decode_normal, helpers=("decode_normal",), glsl="tg_decode_normal({rgb})", family=F,
+   derivative=lambda d, node, dargs: _decode_normal_d(d, node, dargs))
+
+
+def _decode_normal_d(d, node, dargs):
+    """n = m/|m| with m = 2·rgb − 1: dn = (dm − n(n·dm))/|m|, dm = 2·d(rgb) (zero where m is)."""
+    rgb = node.args[0]
+    m = d.sub(d.mul(rgb, d.const(2.0)), d.const(1.0, d.type(rgb)))
+    length = d.op("length", (m,), FLOAT)
+    n = node.id  # the decoded normal itself
+    dm = d.mul(dargs[0], d.const(2.0))
+    return d.div(d.sub(dm, d.mul(n, d.dot(n, dm))), length)

@@ -1,0 +1,80 @@
+"""Effect analysis: which costly effects the optimised graph still contains, and which node needs
+each (``texgraph compile --explain``).  It reads the graph only: whatever pruning removed is not
+there to report, which is the point (docs/scenes.md, "Only what the scene uses")."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..diagnostics import Span
+from ..inputs import MESH_INPUTS, SEEDS
+from ..ir import Graph, Node
+
+# Ops that are texture-coordinate projections (texgraph/ops/mapping.py).
+PROJECTIONS = ("planar", "cylindrical", "spherical", "latlong", "projective", "cube_face", "reflection",
+               "triplanar_weights", "box_uv", "tarini")
+
+
+@dataclass(frozen=True)
+class Effect:
+    """One included effect: what it is, the op that needs it and where that op comes from."""
+
+    name: str
+    op: str
+    span: Span | None
+
+    def line(self) -> str:
+        where = f" at {self.span}" if self.span else ""
+        if self.op == "effect":  # a scene declaration's own effect
+            return f"{self.name}: declared{where}"
+        return f"{self.name}: needed by '{self.op}'{where}"
+
+
+def _one(effects: list[Effect], seen: set, name: str, node: Node) -> None:
+    key = (name, node.span)
+    if key not in seen:
+        seen.add(key)
+        effects.append(Effect(name, node.op, node.span))
+
+
+def analyse(graph: Graph) -> list[Effect]:
+    """Every effect of ``graph`` (optimised and pruned), in graph order, each once per place."""
+    effects: list[Effect] = []
+    seen: set = set()
+    live = graph.reachable(graph.outputs.values())
+    nodes = [n for n in graph.nodes if n.id in live]
+    users: dict[int, list[Node]] = {}
+    for n in nodes:
+        for a in n.args:
+            users.setdefault(a, []).append(n)
+    for n in nodes:
+        if n.op == "effect":
+            _one(effects, seen, n.attr("name"), n)
+        elif n.op == "input" and n.attr("name") in MESH_INPUTS:
+            _one(effects, seen, "mesh pass", n)
+        elif n.op == "sample":
+            tex = n.attr("tex").name
+            if n.attr("mip") != "none":
+                _one(effects, seen, f"mip chain of texture '{tex}' ({n.attr('mip')} level selection)", n)
+            if int(n.attr("aniso")) > 1:
+                _one(effects, seen, f"anisotropic filtering of texture '{tex}' (up to {n.attr('aniso')} taps)", n)
+            _one(effects, seen, f"texture '{tex}' ({n.attr('filter')})", n)
+        elif n.op in PROJECTIONS:
+            _one(effects, seen, f"projection '{n.op}'", n)
+    seeds = sorted({n.attr("name") for n in nodes if n.op == "input" and n.attr("name") in SEEDS})
+    if seeds:
+        # The derivative pass's nodes: who asked for them is the footprint of each texture lookup
+        # (and the tangent frame, listed as its own effect).
+        askers = [n for n in nodes if (n.op == "sample" and any(graph.nodes[a].op != "const" for a in n.args[1:]))
+                  or (n.op == "effect" and n.attr("name") == "tangent frame")]
+        name = f"derivatives (seeds {', '.join(seeds)})"
+        for n in askers or [next(u for s in nodes if s.op == "input" and s.attr("name") in SEEDS
+                                 for u in users.get(s.id, []))]:
+            _one(effects, seen, name, n)
+    return effects
+
+
+def textures_with_mips(graph: Graph) -> set[str]:
+    """Textures some live sample node reads with mip-mapping: only these need a pyramid."""
+    live = graph.reachable(graph.outputs.values())
+    return {n.attr("tex").name for n in graph.nodes
+            if n.id in live and n.op == "sample" and n.attr("mip") != "none"}

@@ -1,0 +1,241 @@
+"""Scene declarations to the scene model: each constructor's arguments bound, typed and checked,
+every mistake a diagnostic at its place (docs/scenes.md lists the constructors)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+from ..diagnostics import CompileError, Diagnostic, Span, did_you_mean
+from ..lang import ast
+from ..types import COLOR, FLOAT, VEC2, VEC3, Type
+from .camera import Camera
+from .model import CHANNELS, Environment, Light, Material, Scene, SceneObject, channel_output, object_matrix
+
+REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class Arg:
+    """One constructor argument: its kind (a value type, 'scale' (float or vec3), 'string',
+    'texture', 'material' or 'channel') and its default (REQUIRED, or None: absent)."""
+
+    name: str
+    kind: Any
+    default: Any = None
+
+
+_PLACE = [Arg("material", "material", REQUIRED), Arg("translate", VEC3, (0.0, 0.0, 0.0)),
+          Arg("rotate", VEC3, (0.0, 0.0, 0.0)), Arg("scale", "scale", (1.0, 1.0, 1.0))]
+_LOOK = [Arg("eye", VEC3, REQUIRED), Arg("target", VEC3, (0.0, 0.0, 0.0)), Arg("up", VEC3, (0.0, 1.0, 0.0))]
+
+CONSTRUCTORS: dict[str, dict[str, list[Arg]]] = {
+    "camera": {
+        "perspective": _LOOK + [Arg("fov", FLOAT, (45.0,))],
+        "orthographic": _LOOK + [Arg("height", FLOAT, (2.0,))],
+    },
+    "light": {
+        "directional": [Arg("direction", VEC3, REQUIRED), Arg("color", COLOR, (1.0, 1.0, 1.0)),
+                        Arg("intensity", FLOAT, (1.0,))],
+        "point": [Arg("position", VEC3, REQUIRED), Arg("color", COLOR, (1.0, 1.0, 1.0)),
+                  Arg("intensity", FLOAT, (1.0,))],
+    },
+    "environment": {
+        "uniform": [Arg("color", COLOR, REQUIRED), Arg("ambient", COLOR, None)],
+        "latlong": [Arg("texture", "texture", REQUIRED), Arg("intensity", FLOAT, (1.0,)), Arg("ambient", COLOR, None)],
+        "cube": [Arg("texture", "texture", REQUIRED), Arg("intensity", FLOAT, (1.0,)), Arg("ambient", COLOR, None)],
+    },
+    "material": {"surface": [Arg(name, "channel", None) for name in CHANNELS]},
+    "object": {
+        "plane": [Arg("size", VEC2, None)] + _PLACE,
+        "box": [Arg("size", VEC3, (1.0, 1.0, 1.0))] + _PLACE,
+        "sphere": [Arg("radius", FLOAT, (1.0,))] + _PLACE,
+        "cylinder": [Arg("radius", FLOAT, (0.5,)), Arg("height", FLOAT, (1.0,))] + _PLACE,
+        "mesh": [Arg("file", "string", REQUIRED)] + _PLACE,
+    },
+}
+TEXTURE_KIND = {"latlong": "2d", "cube": "cube"}
+
+
+def _bind(d: ast.SceneDecl) -> tuple[list[Arg], dict[str, ast.Expr]]:
+    call = d.call
+    ctors = CONSTRUCTORS[d.kind]
+    if call.callee not in ctors:
+        raise CompileError(Diagnostic(f"unknown {d.kind} '{call.callee}'", call.callee_span,
+                                      hint=did_you_mean(call.callee, ctors) or f"a {d.kind} is one of "
+                                      + ", ".join(f"{c}(...)" for c in ctors)))
+    spec = ctors[call.callee]
+    names = [a.name for a in spec]
+    bound: dict[str, ast.Expr] = {}
+    if len(call.args) > 1:
+        raise CompileError(Diagnostic(f"{call.callee}() takes at most one argument without a keyword",
+                                      call.args[1].span, hint="name the others, e.g. 'intensity: 2'"))
+    if call.args:
+        bound[spec[0].name] = call.args[0]
+    for kw in call.kwargs:
+        if kw.name not in names:
+            raise CompileError(Diagnostic(f"{call.callee}() has no argument '{kw.name}'", kw.span,
+                                          hint=did_you_mean(kw.name, names) or "it takes " + ", ".join(names)))
+        if kw.name in bound:
+            raise CompileError(Diagnostic(f"argument '{kw.name}' is given twice", kw.span))
+        bound[kw.name] = kw.value
+    for a in spec:
+        if a.default is REQUIRED and a.name not in bound:
+            raise CompileError(Diagnostic(f"{call.callee}() needs '{a.name}'", call.span,
+                                          hint=f"e.g. {call.callee}({a.name}: ...)"))
+    return spec, bound
+
+
+class SceneDeclarer:
+    """Builds the :class:`Scene` of one file with the resolver's services (constants, values,
+    textures)."""
+
+    def __init__(self, resolver: Any):
+        self.r = resolver
+
+    def declare(self, decls: list[ast.SceneDecl]) -> Scene:
+        scene = Scene()
+        diags: list[Diagnostic] = []
+        order = ["material", "camera", "light", "environment", "object"]  # objects name materials
+        for kind in order:
+            for d in (d for d in decls if d.kind == kind):
+                try:
+                    getattr(self, f"_{kind}")(scene, d)
+                except CompileError as e:
+                    diags.extend(e.diagnostics)
+        cameras = [d for d in decls if d.kind == "camera"]
+        envs = [d for d in decls if d.kind == "environment"]
+        for extra in cameras[1:] + envs[1:]:
+            diags.append(Diagnostic(f"a scene has one {extra.kind}; this is a second", extra.name_span))
+        if not cameras and not diags:
+            first = decls[0]
+            diags.append(Diagnostic("the scene has no camera", first.span,
+                                    hint="add one, e.g. 'camera main = perspective(eye: (0, 1, 4))'"))
+        if not any(d.kind == "object" for d in decls) and not diags:
+            diags.append(Diagnostic("the scene has no object", decls[0].span,
+                                    hint="add one, e.g. 'object ball = sphere(material: m)'"))
+        if diags:
+            raise CompileError(diags)
+        return scene
+
+    # ---------------------------------------------------------------- argument values
+    def _value(self, a: Arg, e: ast.Expr, what: str) -> Any:
+        if a.kind == "string":
+            if not isinstance(e, ast.String):
+                raise CompileError(Diagnostic(f"{what} is a file name in quotes", e.span))
+            return e.text
+        if a.kind in ("texture", "material"):
+            if not isinstance(e, ast.Name):
+                raise CompileError(Diagnostic(f"{what} names a {a.kind}", e.span))
+            return e.name
+        if isinstance(e, ast.String):
+            raise CompileError(Diagnostic(f"{what} is a value, not a string", e.span))
+        if a.kind == "scale":
+            t = self.r.type_of(e)
+            kind = FLOAT if t is not None and t.width == 1 else VEC3
+            v = self.r._constant(e, kind, what)
+            return v * 3 if len(v) == 1 else v
+        return self.r._constant(e, a.kind, what)
+
+    def _args(self, d: ast.SceneDecl) -> tuple[dict[str, Any], dict[str, ast.Expr]]:
+        spec, bound = _bind(d)
+        values = {}
+        for a in spec:
+            if a.kind == "channel":
+                continue
+            if a.name in bound:
+                values[a.name] = self._value(a, bound[a.name], f"'{a.name}' of {d.call.callee}()")
+            elif a.default is not REQUIRED:
+                values[a.name] = a.default
+        return values, bound
+
+    # ---------------------------------------------------------------- declarations
+    def _camera(self, scene: Scene, d: ast.SceneDecl) -> None:
+        v, _ = self._args(d)
+        cam = Camera(d.call.callee, v["eye"], v["target"], v["up"],
+                     fov=v.get("fov", (45.0,))[0], height=v.get("height", (2.0,))[0], span=d.span)
+        problem = cam.problem()
+        if problem:
+            raise CompileError(Diagnostic(problem, d.call.span))
+        if scene.camera is None:
+            scene.camera = cam
+
+    def _light(self, scene: Scene, d: ast.SceneDecl) -> None:
+        v, bound = self._args(d)
+        vector = v.get("direction", v.get("position"))
+        if d.call.callee == "directional" and sum(x * x for x in vector) < 1e-18:
+            raise CompileError(Diagnostic("a directional light's direction has zero length", bound["direction"].span))
+        if v["intensity"][0] < 0:
+            raise CompileError(Diagnostic("a light's intensity cannot be negative", bound["intensity"].span))
+        scene.lights.append(Light(d.name, d.call.callee, vector, v["color"], v["intensity"][0], d.span))
+
+    def _environment(self, scene: Scene, d: ast.SceneDecl) -> None:
+        v, bound = self._args(d)
+        if scene.environment is not None:
+            return
+        tex = None
+        if "texture" in v:
+            tex = self.r.texture_for_scene(v["texture"], bound["texture"].span,
+                                           TEXTURE_KIND[d.call.callee], f"{d.call.callee}()")
+        scene.environment = Environment(d.name, d.call.callee, v.get("color", (0.0, 0.0, 0.0)), tex,
+                                        v.get("intensity", (1.0,))[0], v.get("ambient"), d.span)
+
+    def _material(self, scene: Scene, d: ast.SceneDecl) -> None:
+        _, bound = self._args(d)
+        set_channels = []
+        for name, e in bound.items():
+            t, _ = CHANNELS[name]
+            nid = self.r.expr(e, None)
+            nid = self.r.as_declared(nid, t, e.span, f"the material channel '{name}' is {t}")
+            self.r.graph.outputs[channel_output(d.name, name)] = nid
+            self.r.graph.output_spans[channel_output(d.name, name)] = e.span
+            set_channels.append(name)
+        scene.materials[d.name] = Material(d.name, tuple(set_channels), d.span)
+
+    def _object(self, scene: Scene, d: ast.SceneDecl) -> None:
+        v, bound = self._args(d)
+        shape = d.call.callee
+        if v["material"] not in scene.materials:
+            names = list(scene.materials)
+            raise CompileError(Diagnostic(f"unknown material '{v['material']}'", bound["material"].span,
+                                          hint=did_you_mean(v["material"], names) or
+                                          ("materials: " + ", ".join(names) if names else
+                                           "declare one, e.g. 'material m = surface(albedo: #808080)'")))
+        scale = v["scale"]
+        if any(abs(s) < 1e-9 for s in scale):
+            raise CompileError(Diagnostic("an object's scale cannot be zero", bound["scale"].span))
+        size: tuple[float, ...] = ()
+        if shape == "plane" and v.get("size") is not None:
+            size = tuple(v["size"])
+        elif shape == "box":
+            size = tuple(v["size"])
+        elif shape == "sphere":
+            size = tuple(v["radius"])
+        elif shape == "cylinder":
+            size = (v["radius"][0], v["height"][0])
+        if any(not s > 0 for s in size):
+            key = next((k for k in ("size", "radius", "height") if k in bound), None)
+            raise CompileError(Diagnostic(f"a {shape} must have a positive size", (bound[key] if key else d.call).span))
+        mesh = None
+        if shape == "mesh":
+            mesh = self._mesh(d, v["file"], bound["file"].span, scene.materials[v["material"]])
+        scene.objects.append(SceneObject(d.name, shape, v["material"], len(scene.objects),
+                                         object_matrix(v["translate"], v["rotate"], scale), size, mesh, d.span))
+
+    def _mesh(self, d: ast.SceneDecl, file: str, span: Span, material: Material) -> Any:
+        from . import mesh as meshes
+
+        path = Path(d.span.file).resolve().parent / file
+        try:
+            m = meshes.load_obj(str(path))
+        except meshes.MeshError as e:
+            where = f"{file}:{e.line}: " if getattr(e, "line", None) else ""
+            raise CompileError(Diagnostic(f"cannot use mesh '{file}': {where}{e}", span)) from None
+        uses_uv = any(c in material.channels for c in ("albedo", "normal", "metallic", "roughness", "emission",
+                                                      "opacity", "specular"))
+        if not m.has_uv and uses_uv and self.r.reads_input(material, "uv"):
+            raise CompileError(Diagnostic(f"the mesh '{file}' has no texture coordinates, but its material "
+                                          f"'{material.name}' reads uv", span,
+                                          hint="add vt coordinates to the OBJ, or map the material by "
+                                               "position (planar, box_uv, triplanar_weights)"))
+        return m
