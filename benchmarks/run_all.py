@@ -1,6 +1,6 @@
 """Run every benchmark and write docs/performance.md:  python benchmarks/run_all.py
 
-Takes about a minute on two cores.  Needs an OpenGL context (a GPU, or Mesa's llvmpipe).
+Takes about two minutes on two cores.  Needs an OpenGL context (a GPU, or Mesa's llvmpipe).
 """
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import compile_time  # noqa: E402
 import fbm  # noqa: E402
 import glsl_size  # noqa: E402
+import scene_effects  # noqa: E402
 from common import ROOT, machine_facts, table  # noqa: E402
 
 from texgraph.backends import gl  # noqa: E402
@@ -21,7 +22,7 @@ OUT = ROOT / "docs" / "performance.md"
 
 
 def main() -> None:
-    sections = [compile_time.run(), glsl_size.run(), fbm.run()]
+    sections = [compile_time.run(), glsl_size.run(), fbm.run(), scene_effects.run()]
     facts = machine_facts() + [("GL renderer", gl.renderer()),
                                ("measured", datetime.date.today().isoformat())]
     doc = "\n".join([
@@ -34,7 +35,7 @@ def main() -> None:
         "```",
         "",
         "Each section is also a script of its own (`benchmarks/compile_time.py`, `glsl_size.py`, "
-        "`fbm.py`) that prints its table. Ratios compare runs made in the same process; times are "
+        "`fbm.py`, `scene_effects.py`) that prints its table. Ratios compare runs made in the same process; times are "
         "wall-clock medians. No test asserts on time.",
         "",
         table(["machine", ""], facts),

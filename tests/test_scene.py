@@ -229,6 +229,20 @@ def test_no_minification_means_no_mip_chain():
     assert effects.textures_with_mips(g2) == {"checks"}
 
 
+def test_a_texture_without_mip_mapped_lookups_gets_no_chain_on_either_backend(gl_context, tmp_path):
+    import shutil
+
+    shutil.copy(CHECKER, tmp_path / "fresh.png")  # a file no other test loaded: its own cache entry
+    g = scene('texture checks: 2d = "fresh.png"\n' + BASE +
+              "material m = surface(albedo: sample(checks, uv * 4, mip: none).rrr)\nobject o = sphere(material: m)\n",
+              tmp_path)
+    tex = g.textures["checks"].texture
+    report = crosscheck(g, 16, 16)  # both backends and the tolerance analysis
+    assert report.passed, [o.to_json() for o in report.outputs]
+    assert not tex.pyramid_built
+    assert tex.level_count == 7  # still known: the manifest reports it
+
+
 def test_each_light_and_object_costs_only_itself():
     one = scene(BASE + "material m = surface()\nobject o = sphere(material: m)\n")
     assert names(one) == ["sphere o", "directional light sun"]

@@ -268,9 +268,23 @@ def test_loaded_once_and_reloaded_when_the_file_changes(tmp_path):
     first = load(path)
     assert load(path) is first and load(str(path)) is first
     assert load(path, colorspace="data") is not first
-    assert load(path).levels is first.levels  # the pyramid is built once, with the texture
+    assert load(path).levels is first.levels  # the pyramid is built once (on first use) and kept
     write(path, np.full((4, 4, 3), 0.25, np.float32), "uint8")
     st = os.stat(path)
     os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))
     second = load(path)
     assert second is not first and second.levels[0][0, 0, 0, 0] < first.levels[0][0, 0, 0, 0]
+
+
+@pytest.mark.parametrize("name, kind", [("npot_37x23.png", "2d"), ("slices3.exr", "3d"),
+                                         ("slices3.exr", "2darray"), ("ramp_16x1.png", "1d")])
+def test_the_chain_is_built_on_first_use_with_the_sizes_announced(name, kind):
+    from texgraph.textures import Texture
+
+    loaded = load(TEXTURES / name, kind)
+    tex = Texture.from_array(loaded.level(0), kind)  # a fresh texture: nothing built yet
+    assert not tex.pyramid_built
+    announced = [tex.size(level) for level in range(tex.level_count)]
+    assert not tex.pyramid_built
+    built = [Texture.from_array(lv if kind not in ("1d", "2d") else lv[0], kind).size(0) for lv in tex.levels]
+    assert tex.pyramid_built and announced == built and len(tex.levels) == tex.level_count

@@ -22,7 +22,7 @@ def ramp_texture(w: int, h: int) -> Texture:
 
 def levels_texture(sizes: list[tuple[int, int]]) -> Texture:
     """A texture whose level d is the constant d (its pyramid written by hand, to see selection)."""
-    return Texture("2d", tuple(np.full((1, h, w, 1), float(d), F32) for d, (w, h) in enumerate(sizes)))
+    return Texture.with_levels("2d", tuple(np.full((1, h, w, 1), float(d), F32) for d, (w, h) in enumerate(sizes)))
 
 
 def centre(i: int, n: int) -> float:

@@ -367,8 +367,8 @@ class _Assembler:
             return env.ambient
         if env.kind == "uniform":
             return env.color
-        coarsest = env.texture.texture.levels[-1][..., :3]
-        return tuple(float(x) * env.intensity for x in coarsest.reshape(-1, coarsest.shape[-1]).mean(axis=0))
+        texels = env.texture.texture.level(0)[..., :3]  # the mean of the image, as its coarsest level
+        return tuple(float(x) * env.intensity for x in texels.reshape(-1, texels.shape[-1]).mean(axis=0))
 
     def _shade(self) -> int:
         b, scene = self.b, self.scene

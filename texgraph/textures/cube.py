@@ -134,7 +134,7 @@ def _at_levels(tex: Texture, d: np.ndarray, s, t, face, filt: str) -> np.ndarray
     out = np.empty((d.shape[0], tex.channels), dtype=s.dtype)
     for level in np.unique(d):
         idx = np.nonzero(d == level)[0]
-        out[idx] = filter_level(tex.levels[level], s[idx], t[idx], face[idx], filt)
+        out[idx] = filter_level(tex.level(int(level)), s[idx], t[idx], face[idx], filt)
     return out
 
 

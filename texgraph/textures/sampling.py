@@ -207,7 +207,7 @@ def _at_levels(tex: Texture, d: np.ndarray, points, layer, wraps, filt, border) 
     out = np.empty((d.shape[0], tex.channels), dtype=points[0].dtype)
     for level in np.unique(d):
         idx = np.nonzero(d == level)[0]
-        out[idx] = filter_level(tex.levels[level], [p[idx] for p in points],
+        out[idx] = filter_level(tex.level(int(level)), [p[idx] for p in points],
                                 None if layer is None else layer[idx], wraps, filt, border)
     return out
 

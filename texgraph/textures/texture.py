@@ -43,17 +43,53 @@ _FILTERED_AXES = {"1d": (2,), "2d": (1, 2), "3d": (0, 1, 2), "2darray": (1, 2), 
 
 @dataclass(frozen=True, eq=False)
 class Texture:
-    """Working-space texels of one kind and their full mip chain (``levels[0]`` is the image)."""
+    """Working-space texels of one kind and their mip chain (``levels[0]`` is the image).
+
+    The chain is built on first use of a level above 0 (``levels``, ``level(l)`` with l > 0), once:
+    a texture that nothing samples with mip-mapping never gets one (``pyramid_built`` says)."""
 
     kind: str
-    levels: tuple[np.ndarray, ...]
+    base: np.ndarray  # level 0, (slices, height, width, channels), read-only float32
     colorspace: str = color.WORKING_SPACE
     path: str | None = None
     nonfinite: int = 0  # NaN/Inf channel values the loader replaced
     _sizes: tuple[tuple[int, ...], ...] = field(init=False, repr=False)
+    _chain: list = field(init=False, repr=False, default_factory=list)  # [the levels], once built
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "_sizes", tuple(self._spatial(a.shape) for a in self.levels))
+        shape = list(self.base.shape)
+        sizes = [self._spatial(tuple(shape))]
+        axes = _FILTERED_AXES[self.kind]
+        for _ in range(1, pyramid.level_count(tuple(shape[a] for a in axes))):
+            for a in axes:
+                shape[a] = max(1, shape[a] // 2)
+            sizes.append(self._spatial(tuple(shape)))
+        object.__setattr__(self, "_sizes", tuple(sizes))
+
+    @staticmethod
+    def with_levels(kind: str, levels: tuple[np.ndarray, ...], colorspace: str = color.WORKING_SPACE) -> "Texture":
+        """A texture whose chain is given (each level ``(slices, height, width, channels)``), not
+        built: for a test that needs levels of its own making."""
+        tex = Texture(kind, levels[0], colorspace)
+        if len(levels) != tex.level_count:
+            raise ValueError(f"a {kind} texture of {tex.size(0)} has {tex.level_count} levels, not {len(levels)}")
+        tex._chain.append(tuple(levels))
+        return tex
+
+    @property
+    def levels(self) -> tuple[np.ndarray, ...]:
+        """Every level of the chain, built now if it was not yet."""
+        if not self._chain:
+            self._chain.append(pyramid.build(self.base, _FILTERED_AXES[self.kind]))
+        return self._chain[0]
+
+    def level(self, index: int) -> np.ndarray:
+        """Level ``index`` (level 0 without building the chain)."""
+        return self.base if index == 0 else self.levels[index]
+
+    @property
+    def pyramid_built(self) -> bool:
+        return bool(self._chain)
 
     def _spatial(self, shape: tuple[int, ...]) -> tuple[int, ...]:
         s, h, w, _ = shape
@@ -80,20 +116,23 @@ class Texture:
             raise ValueError(f"a cube map has six square faces, not texels of shape {a.shape}")
         if not np.all(np.isfinite(a)):
             raise ValueError("texels must be finite (the loader replaces NaN and Inf)")
-        return Texture(kind, pyramid.build(a, _FILTERED_AXES[kind]), colorspace, path, nonfinite)
+        base = np.ascontiguousarray(a, dtype=np.float32)
+        base.flags.writeable = False
+        return Texture(kind, base, colorspace, path, nonfinite)
 
     @property
     def channels(self) -> int:
-        return self.levels[0].shape[3]
+        return self.base.shape[3]
 
     @property
     def layers(self) -> int:
         """Layers of a 2D array (1 for every other kind)."""
-        return self.levels[0].shape[0] if self.kind == "2darray" else 1
+        return self.base.shape[0] if self.kind == "2darray" else 1
 
     @property
     def level_count(self) -> int:
-        return len(self.levels)
+        """Levels of the full chain (known without building it)."""
+        return len(self._sizes)
 
     def size(self, level: int = 0) -> tuple[int, ...]:
         """Texels along each sampled axis at ``level``: (w,), (w, h) or (w, h, depth)."""
