@@ -119,6 +119,20 @@ def test_pixels_at_a_jump_are_flagged_and_others_are_not():
     assert not smooth.flagged["h"].any()
 
 
+def test_a_choice_takes_the_flags_of_the_side_it_picks():
+    # floor(x·128) is at a jump at every pixel (above); a select that drops it there, or an 'and'
+    # whose other side is surely false, does not inherit its doubt.
+    picked = tolerance(graph_of("output h: float = if position.y > 0.5 then floor(position.x * 128) "
+                                "else position.x"), 64, 4)
+    assert picked.flagged["h"][:2].all() and not picked.flagged["h"][2:].any()  # row 0 is the top
+    dropped = tolerance(graph_of("output h: float = if position.y > 2 and floor(position.x * 128) > 3 "
+                                 "then 1 else 0"), 64, 4)
+    assert not dropped.flagged["h"].any()
+    doubtful = tolerance(graph_of("output h: float = if position.y < 2 and floor(position.x * 128) > 3 "
+                                  "then 1 else 0"), 64, 4)
+    assert doubtful.flagged["h"].all()
+
+
 def test_mod_flags_quotients_that_may_round_to_an_integer():
     # Params reach both backends as the same float32 value, so only mod's own division can differ.
     def flagged(x: float) -> bool:

@@ -446,7 +446,8 @@ def test_registered_const_and_enum_parameters_are_checked():
     for opdef in public_ops().values():
         for p in opdef.params:
             if p.kind == "const":
-                d = diagnostics(f"param n: {p.type} = 1\noutput o: float = {_call(opdef, p.name, 'n')}.x\n"
+                default = "true" if p.type == "bool" else "1"
+                d = diagnostics(f"param n: {p.type} = {default}\noutput o: float = {_call(opdef, p.name, 'n')}.x\n"
                                 + _texture_decl(opdef))[0]
                 assert d.message == f"'{p.name}' of '{opdef.name}' must be a constant", opdef.name
             elif p.kind == "enum":

@@ -198,7 +198,10 @@ def programs(draw) -> Program:
 
 # No subnormals: GLSL may flush them to zero (llvmpipe does), so the backends need not agree on
 # them; crosscheck flags such pixels, and a subnormal param flags the whole image.
-finite = st.one_of(st.floats(-8, 8, allow_subnormal=False), st.floats(-1e4, 1e4, allow_subnormal=False))
+# width=32: the values params become, so that "no subnormal" means no float32 subnormal (1e-39 is
+# a normal float64).
+finite = st.one_of(st.floats(-8, 8, allow_subnormal=False, width=32),
+                   st.floats(-1e4, 1e4, allow_subnormal=False, width=32))
 
 
 @st.composite

@@ -279,6 +279,9 @@ def test_a_mesh_without_uvs_cannot_feed_a_uv_mapping(tmp_path):
     (tmp_path / "tri.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
     diags = diagnostics_in(tmp_path, MESH_SCENE.format(albedo="(uv.x, uv.y, 0)", file="tri.obj"))
     assert any("has no texture coordinates" in d.message for d in diags), [d.message for d in diags]
+    bumped = MESH_SCENE.format(albedo="#808080", file="tri.obj").replace(
+        "surface(albedo: #808080)", "surface(normal: normalize((0.2, 0, 1)))")
+    assert any("has a normal map" in d.message for d in diagnostics_in(tmp_path, bumped))
     by_position = scene(MESH_SCENE.format(albedo="position", file="tri.obj"), tmp_path)
     assert by_position.scene.meshes
 
@@ -342,3 +345,15 @@ def test_render_writes_a_scene_through_the_view_transform(tmp_path):
     np.testing.assert_allclose(png, np.broadcast_to(shown, png.shape), atol=0.6 / 255)
     bad = runner.invoke(cli, ["render", str(path), "-o", str(tmp_path / "t.png"), "--view", "Nope"])
     assert bad.exit_code == 1 and "unknown view 'Nope'" in bad.stderr
+
+
+SCENE_EXAMPLES = sorted((ROOT / "examples").glob("scene_*.tg"))
+
+
+@pytest.mark.parametrize("path", SCENE_EXAMPLES, ids=lambda p: p.stem)
+def test_scene_examples_are_checked_where_it_counts(gl_context, path):
+    """Every scene example passes, and on at least 98% of its pixels the check is the hard one
+    (unflagged): flags must not excuse a scene wholesale."""
+    report = crosscheck(compile_text(path.read_text(), str(path)).graph, 48, 48)
+    assert report.passed, [o.to_json() for o in report.outputs]
+    assert all(o.flagged_fraction < 0.02 for o in report.outputs), [o.to_json() for o in report.outputs]

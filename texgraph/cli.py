@@ -24,6 +24,7 @@ from .ir import Graph
 from .lsp import DEFAULT_DEBOUNCE_MS
 from .params import Assignment, check_declared, overrides, parse_assignments
 from .passes import effects
+from .passes.derive import DERIVATIVES
 from .pipeline import compile_file
 
 DEFAULT_TILE = 128  # cpu tiles of 128x128 pixels
@@ -92,6 +93,11 @@ def check(files: tuple[str, ...], fmt: str) -> int:
 
 
 # -------------------------------------------------------------------------------------- compile
+_DERIVATIVES_OPTION = click.option(
+    "--derivatives", type=click.Choice(DERIVATIVES), default="analytic", show_default=True,
+    help="analytic: dx, dy and filterwidth are the compiler's exact derivatives (both backends agree); "
+         "hardware: GLSL dFdx, dFdy and fwidth of the value, differences across 2x2 pixel quads "
+         "(GL only: the cpu backend keeps the analytic ones).")
 @cli.command("compile")
 @click.argument("file")
 @click.option("--target", type=click.Choice(TARGETS), default="glsl330", show_default=True,
@@ -107,11 +113,12 @@ def check(files: tuple[str, ...], fmt: str) -> int:
 @click.option("--explain", is_flag=True,
               help="List on stderr every effect the GLSL includes (lights, intersections, derivatives, "
                    "mip chains, projections, helpers) and the node that needs it.")
+@_DERIVATIVES_OPTION
 @diagnosing
 def compile_command(file: str, target: str, out: str | None, standalone: bool, reflect: str | None,
-                    outputs: tuple[str, ...], dump_ir: bool, explain: bool) -> int:
+                    outputs: tuple[str, ...], dump_ir: bool, explain: bool, derivatives: str) -> int:
     """Compile FILE to GLSL: one function per output (same input, same bytes)."""
-    compiled = compile_file(file, list(outputs) or None, keep_stages=dump_ir)
+    compiled = compile_file(file, list(outputs) or None, keep_stages=dump_ir, derivatives=derivatives)
     report(compiled.graph.warnings)
     for stage, text in compiled.stages:
         click.echo(f"---- IR after {stage} ----\n{text}", err=True)
@@ -225,10 +232,11 @@ def _plan(graphs: list[tuple[str, Graph]], out: str | None, out_dir: str | None,
 @click.option("--view", default=None, metavar="VIEW",
               help="A scene's colour in PNG/TIFF: the OpenColorIO view of the 'sRGB - Display' "
                    "display  [default: the config's default view]")
+@_DERIVATIVES_OPTION
 @diagnosing
 def render(files: tuple[str, ...], out: str | None, out_dir: str | None, ext: str | None,
            outputs: tuple[str, ...], size: str, backend: str, precision: str, sets: tuple[str, ...],
-           tile: int | None, bits: str | None, half: bool, view: str | None) -> int:
+           tile: int | None, bits: str | None, half: bool, view: str | None, derivatives: str) -> int:
     """Render the outputs of FILEs to images.
 
     With -o IMAGE and one output, that output goes to IMAGE. With several outputs (and no single
@@ -263,11 +271,15 @@ def render(files: tuple[str, ...], out: str | None, out_dir: str | None, ext: st
         raise CompileError(diags)
     ext = ext or "png"
     bit_depth = int(bits) if bits else None
+    if derivatives == "hardware" and backend == "cpu":  # no pixel quads to difference over
+        report([Diagnostic("--derivatives hardware applies to --backend gl; the cpu backend computes "
+                           "the analytic derivatives", None, severity="warning")])
+        derivatives = "analytic"
     graphs: list[tuple[str, Graph]] = []
     failed = False
     for f in files:
         try:
-            graphs.append((f, compile_file(f, list(outputs) or None).graph))
+            graphs.append((f, compile_file(f, list(outputs) or None, derivatives=derivatives).graph))
             report(graphs[-1][1].warnings)
         except CompileError as e:
             report(_placed(e.diagnostics, f))

@@ -350,7 +350,7 @@ def _sample_cube(s: Site, tex) -> tuple[np.ndarray, np.ndarray]:
 
     node = s.node
     smp = node_sampler(node)
-    texels = np.concatenate([lv.reshape(-1) for lv in tex.levels])
+    texels = np.concatenate([lv.reshape(-1) for lv in _levels_read(tex, node)])
     r, m = float(np.ptp(texels)), float(np.max(np.abs(texels)))
     n = tex.size(0)[0]
     own = 8 * 2.0**-24 * m * smp.anisotropy + 2 * CUBE_WEIGHT_SLOPE[smp.filter] * 3 * EPS * n * r
@@ -382,12 +382,43 @@ def _sample_cube(s: Site, tex) -> tuple[np.ndarray, np.ndarray]:
     return np.full(np.shape(s.out), own), flags.reshape(shape)
 
 
+def _levels_read(tex, node) -> tuple:
+    """The levels a sample node can read: level 0 alone without mip-mapping (no chain is built)."""
+    return (tex.level(0),) if node.attr("mip") == "none" else tex.levels
+
+
+def _sample_hardware(s: Site, tex) -> np.ndarray:
+    """What a hardware sample (the GL sampler, ``hardware: true``) may differ from the definition
+    by, per pixel and channel: :func:`texgraph.textures.hardware.disagreement`."""
+    from .ops.image import COORD_WIDTH, sampler as node_sampler
+    from .textures import hardware
+
+    n = COORD_WIDTH[tex.kind]
+    c = np.asarray(s.args[0], dtype=np.float64)
+    coords = [c] if n == 1 else [c[..., i] for i in range(n)]
+    d = np.asarray(hardware.disagreement(tex, node_sampler(s.node), coords), dtype=np.float64)
+    out = np.zeros(np.shape(s.out))
+    if d.ndim == 0:
+        out[...] = d
+    else:
+        out[..., :tex.channels] = d  # the channels the image lacks are constants (0, alpha 1)
+    return out
+
+
 def _sample(s: Site):
     node = s.node
     tex = node.attr("tex").texture
+    if node.attr("hardware", False):  # the explicit path's rule, plus what the GPU's sampler may add
+        own, flags = _sample_explicit(s, tex)
+        return own + _sample_hardware(s, tex), flags
+    return _sample_explicit(s, tex)
+
+
+def _sample_explicit(s: Site, tex):
+    node = s.node
     if tex.kind == "cube":
         return _sample_cube(s, tex)
-    texels = np.concatenate([lv.reshape(-1) for lv in tex.levels] + [np.asarray(node.attr("border"), float)])
+    texels = np.concatenate([lv.reshape(-1) for lv in _levels_read(tex, node)] + [np.asarray(node.attr("border"), float)])
     r, m = float(np.ptp(texels)), float(np.max(np.abs(texels)))
     dims = {"1d": 1, "2d": 2, "3d": 3, "2darray": 2}[tex.kind]
     own = 8 * 2.0**-24 * m * int(node.attr("aniso"))

@@ -68,7 +68,7 @@ class TextureInfo:
     name: str
     ref: TextureRef
     file: str  # the path as written, relative to the declaring file
-    defaults: tuple[tuple[str, str], ...]  # sample settings the declaration gives (wrap, filter, mip)
+    defaults: tuple[tuple[str, Any], ...]  # sample settings the declaration gives (wrap, filter, mip, hardware)
     span: Span | None
 
     @property

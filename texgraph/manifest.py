@@ -64,16 +64,20 @@ def build(graph: Graph, program: GlslProgram, standalone: bool = False) -> dict[
         manifest["uniform_block"] = {**PARAMS_BLOCK, "layout": "std140", "size": size}
     manifest["uniforms"] = uniforms
     samplers = []
-    for name, glsl_type, binding in names.samplers():
-        info = graph.textures[name]
+    for slot in names.slots():
+        info = graph.textures[slot.texture]
         tex = info.texture
-        sampler = {"name": name, "glsl_name": names.texture_name(name), "glsl_type": glsl_type,
+        sampler = {"name": slot.texture, "glsl_name": slot.glsl_name, "glsl_type": slot.glsl_type,
                    "kind": tex.kind, "file": info.file, "colorspace": tex.colorspace,
                    "size": list(tex.size(0)), "levels": tex.level_count, "channels": tex.channels}
         if tex.kind == "2darray":
             sampler["layers"] = tex.layers
+        if slot.hardware is not None:  # the GL sampler state to bind with it (docs/textures.md)
+            hw = slot.hardware
+            sampler["hardware"] = {"filter": hw.filter, "mip": hw.mip, "wrap": list(hw.wrap),
+                                   "anisotropy": hw.anisotropy, "border": list(hw.border)}
         if target == "glsl450":
-            sampler.update(set=0, binding=binding)
+            sampler.update(set=0, binding=slot.binding)
         samplers.append(sampler)
     manifest["samplers"] = samplers
     manifest["outputs"] = [

@@ -51,8 +51,10 @@ def select_outputs(graph: Graph, names: list[str] | None) -> Graph:
 
 
 def optimise(graph: Graph, outputs: list[str] | None = None, keep_stages: bool = False,
-             force_effects: bool = False) -> Compiled:
-    """Run the passes on a resolved graph (``force_effects``: see :func:`texgraph.scene.assemble.run`)."""
+             force_effects: bool = False, derivatives: str = "analytic") -> Compiled:
+    """Run the passes on a resolved graph (``force_effects``: see :func:`texgraph.scene.assemble.run`;
+    ``derivatives='hardware'``: GLSL ``dFdx``/``dFdy`` instead of the derivative's IR, for the GL
+    backend only, :func:`texgraph.passes.derive.hardware`)."""
     stages = [("resolve", graph.dump())] if keep_stages else []
     if graph.scene is not None:  # a scene file: camera, objects, materials and shading become one graph
         graph = assemble.run(graph, force_effects)
@@ -60,18 +62,19 @@ def optimise(graph: Graph, outputs: list[str] | None = None, keep_stages: bool =
             stages.append(("scene", graph.dump()))
     graph = select_outputs(graph, outputs)
     for name, run in PASSES:
-        graph = run(graph)
+        graph = derive.run(graph, derivatives) if name == "derive" else run(graph)
         if keep_stages:
             stages.append((name, graph.dump()))
     return Compiled(graph, stages)
 
 
-def compile_file(path: str | Path, outputs: list[str] | None = None, keep_stages: bool = False) -> Compiled:
+def compile_file(path: str | Path, outputs: list[str] | None = None, keep_stages: bool = False,
+                 derivatives: str = "analytic") -> Compiled:
     """Parse, resolve and optimise a ``.tg`` file."""
-    return optimise(resolve(parse_file(path)), outputs, keep_stages)
+    return optimise(resolve(parse_file(path)), outputs, keep_stages, derivatives=derivatives)
 
 
 def compile_text(text: str, name: str = "<input>", outputs: list[str] | None = None,
-                 keep_stages: bool = False) -> Compiled:
+                 keep_stages: bool = False, derivatives: str = "analytic") -> Compiled:
     """Like :func:`compile_file`, for source text (imports resolve relative to ``name``)."""
-    return optimise(resolve(parse_text(text, name)), outputs, keep_stages)
+    return optimise(resolve(parse_text(text, name)), outputs, keep_stages, derivatives=derivatives)

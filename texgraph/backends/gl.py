@@ -11,6 +11,7 @@ import numpy as np
 from ..diagnostics import CompileError, Diagnostic
 from ..inputs import MESH_INPUTS
 from ..ir import Graph
+from ..passes import effects
 from .glsl import Emitter, generate
 
 VERTEX = """#version 330 core
@@ -132,19 +133,33 @@ class Prepared:
         ctx = self.ctx = context()
         self.graph, self.width, self.height = graph, width, height
         self.owned: list = []
+        self.samplers: list = []  # GL sampler objects of the hardware path, released with the frame
         self.prog = prog = _build(graph)
         try:
             for name, p in graph.params.items():
                 if name in graph.used_params():
                     _set_uniform(prog.program, f"tg_p_{name}", (params or {}).get(name, p.default))
             _set_uniform(prog.program, "tg_resolution", (float(width), float(height)))
-            names = [name for name, _, _ in Emitter(graph).samplers()]
-            for unit, name in enumerate(names):
-                self.owned.append(texgl.upload(ctx, graph.textures[name].texture))  # uploads use unit 0
-            for unit, (name, gltex) in enumerate(zip(names, self.owned)):
-                gltex.use(unit)
-                _set_uniform(prog.program, f"tg_tex_{name}", (unit,))
-            unit = len(names)
+            # One unit per sampler uniform.  A texture is uploaded once per layout (a cube map's
+            # hardware path is a GL cube map, its explicit path a 2D array); a hardware uniform also
+            # binds a sampler object with its state, so one texture can be read several ways.
+            slots = Emitter(graph).slots()
+            mipmapped = effects.textures_with_mips(graph)
+            uploads: dict[tuple[str, bool], object] = {}
+            for slot in slots:
+                tex = graph.textures[slot.texture].texture
+                key = (slot.texture, slot.hardware is not None and tex.kind == "cube")
+                if key not in uploads:  # uploads use unit 0
+                    uploads[key] = texgl.upload(ctx, tex, hardware=key[1], mips=slot.texture in mipmapped)
+                    self.owned.append(uploads[key])
+            for unit, slot in enumerate(slots):
+                kind = graph.textures[slot.texture].texture.kind
+                uploads[(slot.texture, slot.hardware is not None and kind == "cube")].use(unit)
+                if slot.hardware is not None:
+                    self.samplers.append(texgl.make_sampler(ctx, kind, slot.hardware))
+                    self.samplers[-1].use(unit)
+                _set_uniform(prog.program, slot.glsl_name, (unit,))
+            unit = len(slots)
             for name in graph.used_inputs():
                 if name in MESH_INPUTS:
                     if name not in (extra or {}):
@@ -180,6 +195,10 @@ class Prepared:
     def release(self) -> None:
         if getattr(self, "fbo", None) is not None:
             self.fbo.release()
+        if self.samplers:  # later draws on these units read their textures' own state again
+            self.ctx.clear_samplers(0, len(self.owned) + len(self.samplers))
+        for smp in self.samplers:
+            smp.release()
         for t in self.owned:
             t.release()
         self.prog.vao.release()

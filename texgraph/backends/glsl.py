@@ -15,9 +15,10 @@ import numpy as np
 
 from .. import __version__, glsl as helpers_lib
 from ..inputs import ALL_INPUTS, BAKE_ALIASES, BAKE_CONSTANTS, MESH_INPUTS
-from ..ir import Graph, Node
+from ..ir import Graph, Node, TextureRef
 from ..ops.registry import get
 from ..textures import glsl as texglsl
+from ..textures.sampling import Sampler
 from ..types import Type
 
 TARGETS = ("glsl330", "glsl450", "essl300")
@@ -47,6 +48,19 @@ def float_literal(v: float) -> str:
     return s
 
 
+@dataclass(frozen=True)
+class SamplerSlot:
+    """One sampler uniform: the texture it reads, its GLSL name and type, its glsl450 binding, and
+    for the hardware path the GL sampler state an engine binds with it (None: explicit path, whose
+    texelFetch taps ignore sampler state)."""
+
+    texture: str
+    glsl_name: str
+    glsl_type: str
+    binding: int
+    hardware: Sampler | None
+
+
 @dataclass
 class _FunctionBody:
     lines: list[str] = field(default_factory=list)
@@ -63,6 +77,7 @@ class Emitter:
         self.target = target
         self._helpers: dict[tuple[str, str | None], str] = {}  # (name, type) -> text, in order
         self.included_by: dict[str, list[str]] = {}  # helper name -> ops that pulled it in
+        self._states: dict[str, list[Sampler]] | None = None  # texture -> its hardware states
 
     # ---- services for op implementations
     def literal(self, value: tuple, t: Type) -> str:
@@ -87,12 +102,45 @@ class Emitter:
         """The sampler uniform of texture ``name``."""
         return f"tg_tex_{name}"
 
+    def hardware_texture_name(self, name: str, sampler: Sampler) -> str:
+        """The sampler uniform through which texture ``name`` is read with the GL sampler state
+        ``sampler``: one per distinct state of a texture, numbered in the order the graph's nodes
+        first use them (``tg_texhw`` cannot be the start of an explicit ``tg_tex_`` name)."""
+        return f"tg_texhw{self._hardware_states(name).index(sampler)}_{name}"
+
+    def _hardware_states(self, name: str) -> list[Sampler]:
+        if self._states is None:  # once per emitter: the graph does not change while it emits
+            from ..ops.image import hardware_sampler
+
+            self._states = {}
+            for n in self.graph.nodes:
+                hw = hardware_sampler(n) if n.op == "sample" and isinstance(n.attr("tex"), TextureRef) else None
+                states = self._states.setdefault(n.attr("tex").name, []) if hw is not None else None
+                if states is not None and hw not in states:
+                    states.append(hw)
+        return self._states.get(name, [])
+
+    def slots(self) -> list[SamplerSlot]:
+        """The sampler uniforms: per texture a node reads (in declaration order), the explicit
+        path's ``tg_tex_<name>`` if a node samples it explicitly, then one per distinct hardware
+        state; glsl450 bindings follow the params and bake blocks of set 0, in this order."""
+        from ..ops.image import hardware_sampler
+
+        out: list[SamplerSlot] = []
+        for t in self.graph.used_textures():
+            kind = self.graph.textures[t].texture.kind
+            readers = [n for n in self.graph.nodes if isinstance(n.attr("tex"), TextureRef) and n.attr("tex").name == t]
+            if any(n.op != "sample" or hardware_sampler(n) is None for n in readers):
+                out.append(SamplerSlot(t, self.texture_name(t), texglsl.SAMPLER_TYPE[kind],
+                                       SAMPLER_BINDING + len(out), None))
+            for hw in self._hardware_states(t):
+                out.append(SamplerSlot(t, self.hardware_texture_name(t, hw), texglsl.HARDWARE_SAMPLER_TYPE[kind],
+                                       SAMPLER_BINDING + len(out), hw))
+        return out
+
     def samplers(self) -> list[tuple[str, str, int]]:
-        """(texture, GLSL sampler type, binding) of each texture a node reads, in declaration
-        order; glsl450 bindings follow the params and bake blocks of set 0."""
-        used = self.graph.used_textures()
-        kinds = [self.graph.textures[t].texture.kind for t in used]
-        return [(t, texglsl.SAMPLER_TYPE[k], SAMPLER_BINDING + i) for i, (t, k) in enumerate(zip(used, kinds))]
+        """(texture, GLSL sampler type, binding) of each sampler uniform (:meth:`slots`)."""
+        return [(s.texture, s.glsl_type, s.binding) for s in self.slots()]
 
     def arg_type(self, node: Node, i: int) -> Type:
         return self.graph.nodes[node.args[i]].type
@@ -160,10 +208,10 @@ class Emitter:
         if self.target == "glsl450":
             members = "".join(f"    {p.type.glsl} {self.param_name(p.name)};\n" for p in ps)
             block = f"layout(std140, set = 0, binding = 0) uniform TgParams {{\n{members}}};\n" if ps else ""
-            return block + "".join(f"layout(set = 0, binding = {b}) uniform {st} {self.texture_name(t)};\n"
-                                   for t, st, b in self.samplers())
+            return block + "".join(f"layout(set = 0, binding = {s.binding}) uniform {s.glsl_type} {s.glsl_name};\n"
+                                   for s in self.slots())
         return "".join(f"uniform {p.type.glsl} {self.param_name(p.name)};\n" for p in ps) + \
-            "".join(f"uniform {st} {self.texture_name(t)};\n" for t, st, _ in self.samplers())
+            "".join(f"uniform {s.glsl_type} {s.glsl_name};\n" for s in self.slots())
 
 
 @dataclass

@@ -305,6 +305,8 @@ class Resolver:
                                                   s.value_span, hint="only 'wrap' takes one mode per axis"))
                 if s.name in ("data", "raw") and s.value is None:
                     data = True
+                elif s.name == "hardware" and s.value is None:
+                    defaults["hardware"] = True  # sample's 'hardware' default: the GL sampler path
                 elif s.name == "colorspace" and s.value is not None:
                     colorspace = s.value
                 elif s.name == "wrap" and isinstance(s.value, tuple):
@@ -317,11 +319,11 @@ class Resolver:
                                                       f"got {s.value}", s.span, hint=did_you_mean(s.value, choices)))
                     defaults[s.name] = s.value
                 else:
-                    known = ["colorspace", "data", "raw", *TEXTURE_DEFAULTS]
+                    known = ["colorspace", "data", "raw", "hardware", *TEXTURE_DEFAULTS]
                     raise CompileError(Diagnostic(f"unknown texture setting '{s.name}'", s.span,
                                                   hint=did_you_mean(s.name, known) or
                                                   "settings are colorspace: \"...\", data (or raw), "
-                                                  "wrap: ..., filter: ..., mip: ..."))
+                                                  "wrap: ..., filter: ..., mip: ..., hardware"))
             if colorspace is not None and data:
                 raise CompileError(Diagnostic("a data texture has no colour space", d.name_span,
                                               hint="give 'colorspace' or 'data', not both"))
@@ -737,7 +739,7 @@ class Resolver:
                                                   hint=did_you_mean(got, p.choices) if isinstance(a, ast.Name) else None))
             elif p.kind == "const":
                 if a is None:
-                    attrs[p.name] = p.default
+                    attrs[p.name] = dict(tex.defaults).get(p.name, p.default) if tex else p.default
                 else:
                     t = INT if p.type == "int" else BY_NAME.get(p.type, FLOAT)
                     raw = self.expr(a, scope)

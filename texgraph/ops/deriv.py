@@ -15,12 +15,24 @@ from .registry import op
 F = "derivatives"
 
 
-def _lowered_numpy(ev, e):
+def _lowered_numpy(ev, e, **attrs):
+    if ev.node.attr("hardware", False):
+        raise RuntimeError(f"'{ev.node.op}' is a hardware derivative (derivatives='hardware'), a difference "
+                           "across a GPU's 2x2 pixel quad that the interpreter cannot compute: compile "
+                           "with analytic derivatives for the cpu backend")
     raise RuntimeError(f"'{ev.node.op}' reached the interpreter: the derive pass (texgraph.passes.derive) "
                        "lowers it; evaluate graphs that texgraph.pipeline has optimised")
 
 
+# The GPU's own differences, for graphs compiled with derivatives='hardware' (the derive pass then
+# keeps dx, dy and filterwidth, marked 'hardware'): dFdy points up, toward increasing
+# gl_FragCoord.y, as texgraph's dy does.
+HARDWARE_GLSL = {"dx": "dFdx", "dy": "dFdy", "filterwidth": "fwidth"}
+
+
 def _lowered_glsl(g, node, args):
+    if node.attr("hardware", False):
+        return f"{HARDWARE_GLSL[node.op]}({args['e']})"
     raise RuntimeError(f"'{node.op}' reached the GLSL emitter: the derive pass (texgraph.passes.derive) "
                        "lowers it; emit graphs that texgraph.pipeline has optimised")
 

@@ -25,8 +25,8 @@ F = "image"
 
 # Coordinate components per texture kind (a 2D array's layer is the third).
 COORD_WIDTH = {"1d": 1, "2d": 2, "3d": 3, "2darray": 3, "cube": 3}  # a cube map: a direction
-# Declaration settings that become defaults of these parameters of 'sample'.
-DEFAULTABLE = ("wrap", "filter", "mip")
+# Declaration settings that become defaults of these parameters of 'sample' ('hardware' is a flag).
+DEFAULTABLE = ("wrap", "filter", "mip", "hardware")
 # Axes that take a wrap mode of their own, per texture kind (a 2D array's layer has none).
 WRAP_AXES = {"1d": ("u",), "2d": ("u", "v"), "3d": ("u", "v", "w"), "2darray": ("u", "v")}
 
@@ -82,14 +82,26 @@ def _sample_numpy(ev, uv, ddx, ddy, tex, **attrs):
     return out
 
 
+def hardware_sampler(node) -> textures.Sampler | None:
+    """The GL sampler state of a ``hardware: true`` sample node, None for the explicit path."""
+    return sampler(node) if node.attr("hardware", False) else None
+
+
 def _sample_glsl(g, node, args):
     ref = node.attr("tex")
     tex = ref.texture
-    g.helper(texglsl.helper(tex.kind), user=node.op)
+    hw = hardware_sampler(node)
+    if hw is not None and g.target == "essl300" and "border" in hw.wrap:
+        raise CompileError(Diagnostic("the hardware sampler has no clamp to border under essl300 "
+                                      "(it needs OpenGL ES 3.2)", node.span,
+                                      hint="drop 'hardware: true' here (the explicit path has every wrap mode), "
+                                           "or choose another wrap mode"))
+    g.helper(texglsl.helper(tex.kind, hw is not None), user=node.op)
     sw = {"1d": "x", "2d": "xy", "3d": "xyz", "2darray": "xy", "cube": "xyz"}[tex.kind]
     d = (args["ddx"], args["ddy"]) if tex.kind != "2darray" else (f"{args['ddx']}.{sw}", f"{args['ddy']}.{sw}")
-    return texglsl.call(tex.kind, g.texture_name(ref.name), args["uv"], *d,
-                        texglsl.literals(sampler(node), tex.kind), str(tex.level_count))
+    name = g.texture_name(ref.name) if hw is None else g.hardware_texture_name(ref.name, hw)
+    return texglsl.call(tex.kind, name, args["uv"], *d, texglsl.literals(sampler(node), tex.kind),
+                        str(tex.level_count), hardware=hw is not None)
 
 
 def _sample_derivative(d, node, dargs):
@@ -113,13 +125,17 @@ def _check(attrs):
         return "aniso", f"'aniso' of 'sample' is 1 (isotropic) to {MAX_ANISOTROPY}, not {attrs['aniso']}"
     if attrs["tex"].texture.kind == "cube" and attrs["wrap"] != "repeat":
         return "wrap", f"a cube map has no wrap mode (its filtering is seamless); got wrap {attrs['wrap']}"
+    if attrs.get("hardware") and attrs["filter"] not in texglsl.HARDWARE_FILTERS:
+        return "filter", (f"the hardware sampler has no '{attrs['filter']}' interpolation; it has "
+                          f"{' and '.join(texglsl.HARDWARE_FILTERS)} (drop 'hardware: true' for the explicit path, "
+                          f"which has every filter)")
     return None
 
 
 op("sample",
    "sample(tex: texture, uv: T, ddx: T = 0, ddy: T = 0, wrap: enum(repeat|mirror|clamp|border) = repeat, "
    "filter: enum(nearest|bilinear|bicubic|sharp|smooth) = bilinear, mip: enum(none|nearest|linear) = linear, "
-   "aniso: const int = 1, border: const rgba = (0, 0, 0, 0)) -> rgba",
+   "aniso: const int = 1, border: const rgba = (0, 0, 0, 0), hardware: const bool = false) -> rgba",
    """The texture `tex` at coordinate `uv`, filtered over the pixel's footprint; RGBA in the working space.
 
 `uv` is a float for a 1d texture, a vec2 for 2d, a vec3 for 3d, (u, v, layer) for a 2darray
@@ -138,6 +154,12 @@ to the texture declaration's settings when it gives them.
 The footprint comes from `ddx` and `ddy`, the coordinate's change from one pixel to the next
 along x and y: when not given, the compiler's exact derivatives `dx(uv)` and `dy(uv)` (for a
 2darray, of u and v only). Both backends filter explicitly with the same taps and weights.
+
+`hardware: true` (or the texture declaration's `hardware` flag) makes the GLSL use the GPU's
+sampler instead, `textureGrad` with GL sampler state for these settings: faster, with 8-bit
+sub-texel weights on most GPUs and the GPU's own level and anisotropy rules. It has nearest and
+bilinear interpolation only (another `filter` is an error), every wrap mode (clamp to border not
+under essl300) and mip none, nearest or linear. The interpreter evaluates the explicit definition.
 
 `dx(sample(...))` (and `dy`) is the difference of two lookups half a pixel either side at the same
 footprint, `sample(uv + ½·dx(uv)) − sample(uv − ½·dx(uv))` (docs/derivatives.md): what bump

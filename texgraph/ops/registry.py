@@ -86,7 +86,8 @@ class OpParam:
             t = "stops"
         else:
             t = self.type
-        d = f" = {self.default}" if self.has_default else ""
+        shown = str(self.default).lower() if isinstance(self.default, bool) else self.default  # as written
+        d = f" = {shown}" if self.has_default else ""
         return f"{self.name}: {t}{d}"
 
 

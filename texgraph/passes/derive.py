@@ -22,6 +22,7 @@ from ..types import FLOAT, Type, float_type, join
 
 # The ops this pass lowers: what each asks for.
 LOWERED = ("dx", "dy", "filterwidth")
+DERIVATIVES = ("analytic", "hardware")  # how: the IR of the derivative, or the GPU's dFdx/dFdy
 
 
 class Builder:
@@ -190,10 +191,25 @@ def _lower(node: Node, arg: int, builders: dict[str, Builder]) -> int:
     return b.dense(total, node.type)
 
 
-def run(graph: Graph) -> Graph:
-    """Replace every ``dx``, ``dy`` and ``filterwidth`` node by the IR of the derivative."""
+def hardware(graph: Graph) -> Graph:
+    """The opt-in: keep every ``dx``, ``dy`` and ``filterwidth`` node, marked ``hardware``, for
+    the GLSL to compute as ``dFdx``, ``dFdy``, ``fwidth`` of the value (differences across the
+    GPU's 2×2 pixel quads).  The interpreter cannot evaluate them (docs/derivatives.md)."""
+    out = Graph(params=dict(graph.params), source=graph.source)
+    remap: dict[int, int] = {}
+    for n in graph.nodes:
+        attrs = {**n.attr_dict, "hardware": True} if n.op in LOWERED else n.attr_dict
+        remap[n.id] = out.add(n.op, tuple(remap[a] for a in n.args), n.type, n.span, **attrs)
+    return graph.rebuild(out.nodes, remap)
+
+
+def run(graph: Graph, derivatives: str = "analytic") -> Graph:
+    """Replace every ``dx``, ``dy`` and ``filterwidth`` node by the IR of the derivative (with
+    ``derivatives='hardware'``, mark them for the GPU's differences instead: :func:`hardware`)."""
     if not any(n.op in LOWERED for n in graph.nodes):
         return graph
+    if derivatives == "hardware":
+        return hardware(graph)
     out = Graph(params=dict(graph.params), source=graph.source)
     builders = {d: Builder(out, d) for d in ("x", "y")}
     remap: dict[int, int] = {}

@@ -231,11 +231,15 @@ class SceneDeclarer:
         except meshes.MeshError as e:
             where = f"{file}:{e.line}: " if getattr(e, "line", None) else ""
             raise CompileError(Diagnostic(f"cannot use mesh '{file}': {where}{e}", span)) from None
-        uses_uv = any(c in material.channels for c in ("albedo", "normal", "metallic", "roughness", "emission",
-                                                      "opacity", "specular"))
-        if not m.has_uv and uses_uv and self.r.reads_input(material, "uv"):
+        # The tangent frame comes from uv's derivatives: a normal map needs uvs as much as uv does.
+        needs = [what for what, used in (
+            ("reads uv", self.r.reads_input(material, "uv")),
+            ("reads the tangent frame", self.r.reads_input(material, "tangent") or
+             self.r.reads_input(material, "bitangent")),
+            ("has a normal map", "normal" in material.channels)) if used]
+        if not m.has_uv and needs:
             raise CompileError(Diagnostic(f"the mesh '{file}' has no texture coordinates, but its material "
-                                          f"'{material.name}' reads uv", span,
+                                          f"'{material.name}' {needs[0]}", span,
                                           hint="add vt coordinates to the OBJ, or map the material by "
                                                "position (planar, box_uv, triplanar_weights)"))
         return m

@@ -1,4 +1,5 @@
-"""Textures on GL (moderngl): uploading a texture with its own pyramid, the hardware sampler state,
+"""Textures on GL (moderngl): uploading a texture with its own pyramid, the hardware sampler state
+(on the texture object, or as a GL sampler object so one texture can be read several ways at once),
 and sampling arbitrary coordinate arrays on GL with either GLSL path (for cross-checks and
 benchmarks).  A cube map is a 2D array of six layers on the explicit path and a seamless GL cube
 map on the hardware path.
@@ -33,7 +34,7 @@ _NEAREST, _LINEAR = 0x2600, 0x2601
 _MIN = {("nearest", "none"): 0x2600, ("bilinear", "none"): 0x2601,
         ("nearest", "nearest"): 0x2700, ("bilinear", "nearest"): 0x2701,
         ("nearest", "linear"): 0x2702, ("bilinear", "linear"): 0x2703}
-HARDWARE_FILTERS = ("nearest", "bilinear")
+HARDWARE_FILTERS = glsl.HARDWARE_FILTERS
 _GRID = 256  # points per row of the coordinate textures in sample_gl
 
 
@@ -58,6 +59,9 @@ class _GL:
         self.tex_sub_image_3d = fn("glTexSubImage3D", u, i, i, i, i, i, i, i, u, u, p)
         self.tex_sub_image_2d = fn("glTexSubImage2D", u, i, i, i, i, i, u, u, p)
         self.enable = fn("glEnable", u)
+        self.sampler_parameteri = fn("glSamplerParameteri", u, u, i)
+        self.sampler_parameterf = fn("glSamplerParameterf", u, u, f)
+        self.sampler_parameterfv = fn("glSamplerParameterfv", u, u, ctypes.POINTER(f))
 
 
 @lru_cache(maxsize=1)
@@ -74,12 +78,14 @@ def _rgba(level: np.ndarray) -> np.ndarray:
     return out
 
 
-def upload(ctx, tex: Texture, hardware: bool = False):
+def upload(ctx, tex: Texture, hardware: bool = False, mips: bool = True):
     """A moderngl texture holding every level of ``tex`` (a 1D texture as a 2D one texel high; a
-    cube map as a 2D array of its six faces, or with ``hardware`` as a GL cube map)."""
+    cube map as a 2D array of its six faces, or with ``hardware`` as a GL cube map).  Without
+    ``mips`` only level 0 (what no mip-mapped lookup reads needs no chain, texgraph/passes/effects.py)."""
+    count = tex.level_count if mips else 1
     if hardware and tex.kind == "cube":
-        return _upload_cube(ctx, tex)
-    base = _rgba(tex.levels[0])
+        return _upload_cube(ctx, tex, count)
+    base = _rgba(tex.level(0))
     s, h, w, _ = base.shape
     if tex.kind in ("1d", "2d"):
         gltex = ctx.texture((w, h), 4, base[0].tobytes(), dtype="f4")
@@ -87,11 +93,11 @@ def upload(ctx, tex: Texture, hardware: bool = False):
         gltex = ctx.texture3d((w, h, s), 4, base.tobytes(), dtype="f4")
     else:
         gltex = ctx.texture_array((w, h, s), 4, base.tobytes(), dtype="f4")
-    gltex.build_mipmaps(0, tex.level_count - 1)  # allocates every level; each is overwritten below
+    gltex.build_mipmaps(0, count - 1)  # allocates every level; each is overwritten below
     target = _TARGET[tex.kind]
     gl = _gl()
-    for d in range(1, tex.level_count):
-        level = _rgba(tex.levels[d])
+    for d in range(1, count):
+        level = _rgba(tex.level(d))
         if tex.kind in ("1d", "2d"):
             gltex.write(level[0].tobytes(), level=d)
         else:
@@ -101,57 +107,86 @@ def upload(ctx, tex: Texture, hardware: bool = False):
                                 level.ctypes.data_as(ctypes.c_void_p))
     gltex.use(0)
     gl.tex_parameteri(target, _BASE_LEVEL, 0)
-    gl.tex_parameteri(target, _MAX_LEVEL, tex.level_count - 1)
+    gl.tex_parameteri(target, _MAX_LEVEL, count - 1)
     gl.tex_parameteri(target, _MIN_FILTER, 0x2700)  # texelFetch ignores filters; this keeps it complete
     gl.tex_parameteri(target, _MAG_FILTER, _NEAREST)
     return gltex
 
 
-def _upload_cube(ctx, tex: Texture):
-    """A GL cube map of ``tex``'s six faces at every level (face f is GL's POSITIVE_X + f)."""
-    base = _rgba(tex.levels[0])
+def _upload_cube(ctx, tex: Texture, count: int):
+    """A GL cube map of ``tex``'s six faces at its first ``count`` levels (face f is GL's
+    POSITIVE_X + f)."""
+    base = _rgba(tex.level(0))
     n = base.shape[1]
     gltex = ctx.texture_cube((n, n), 4, base.tobytes(), dtype="f4")
-    gltex.build_mipmaps(0, tex.level_count - 1)  # allocates every level; each is overwritten below
+    gltex.build_mipmaps(0, count - 1)  # allocates every level; each is overwritten below
     gl = _gl()
     gltex.use(0)
-    for d in range(1, tex.level_count):
-        level = _rgba(tex.levels[d])
+    for d in range(1, count):
+        level = _rgba(tex.level(d))
         for f in range(6):
             face = np.ascontiguousarray(level[f])
             gl.tex_sub_image_2d(_CUBE_FACE0 + f, d, 0, 0, face.shape[1], face.shape[0], 0x1908, 0x1406,
                                 face.ctypes.data_as(ctypes.c_void_p))
     gl.tex_parameteri(_CUBE_MAP, _BASE_LEVEL, 0)
-    gl.tex_parameteri(_CUBE_MAP, _MAX_LEVEL, tex.level_count - 1)
+    gl.tex_parameteri(_CUBE_MAP, _MAX_LEVEL, count - 1)
     gl.tex_parameteri(_CUBE_MAP, _MIN_FILTER, 0x2700)
     gl.tex_parameteri(_CUBE_MAP, _MAG_FILTER, _NEAREST)
     return gltex
 
 
-def apply_sampler(gltex, kind: str, sampler: Sampler) -> None:
-    """Set ``gltex``'s sampler state for the hardware path: wrap per axis (and the border colour),
-    min/mag filter with the mip mode, and anisotropy ``a_max``."""
+def _state(kind: str, sampler: Sampler) -> list[tuple[int, int | float | tuple[float, ...]]]:
+    """The GL parameters of ``sampler``'s hardware state: (pname, value) pairs, an int for
+    ``glTex/SamplerParameteri``, a float for ``...f`` and a tuple for ``...fv``."""
     if sampler.filter not in HARDWARE_FILTERS:
         raise ValueError(f"the hardware sampler has no '{sampler.filter}' interpolation; "
                          f"it has {', '.join(HARDWARE_FILTERS)}")
-    target = _CUBE_MAP if kind == "cube" else _TARGET[kind]
+    state: list[tuple[int, int | float | tuple[float, ...]]] = []
+    if kind != "cube":  # a cube map is seamless, with no wrap or border
+        # a 1D texture is 2D one texel high: clamped in v
+        wraps = sampler.wraps(1) + ("clamp",) if kind == "1d" else sampler.wraps(3 if kind == "3d" else 2)
+        state += [(param, _WRAP_GL[w]) for param, w in zip(_WRAP_PARAMS, wraps)]
+        state.append((_BORDER_COLOR, tuple(float(c) for c in sampler.border)))
+    state += [(_MIN_FILTER, _MIN[(sampler.filter, sampler.mip)]),
+              (_MAG_FILTER, _NEAREST if sampler.filter == "nearest" else _LINEAR),
+              (_MAX_ANISOTROPY, float(sampler.anisotropy))]
+    return state
+
+
+def _set_state(setters: tuple, target: int, state: list) -> None:
+    seti, setf, setfv = setters
+    for pname, value in state:
+        if isinstance(value, tuple):
+            setfv(target, pname, (ctypes.c_float * len(value))(*value))
+        elif isinstance(value, float):
+            setf(target, pname, value)
+        else:
+            seti(target, pname, value)
+
+
+def apply_sampler(gltex, kind: str, sampler: Sampler) -> None:
+    """Set ``gltex``'s sampler state for the hardware path: wrap per axis (and the border colour),
+    min/mag filter with the mip mode, and anisotropy ``a_max``."""
     gl = _gl()
+    state = _state(kind, sampler)
     gltex.use(0)
-    if kind == "cube":  # seamless (moderngl turns it on; so do we), with no wrap or border
+    if kind == "cube":  # seamless (moderngl turns it on; so do we)
         gl.enable(_CUBE_SEAMLESS)
-        gl.tex_parameteri(target, _MIN_FILTER, _MIN[(sampler.filter, sampler.mip)])
-        gl.tex_parameteri(target, _MAG_FILTER, _NEAREST if sampler.filter == "nearest" else _LINEAR)
-        gl.tex_parameterf(target, _MAX_ANISOTROPY, float(sampler.anisotropy))
-        return
-    # a 1D texture is 2D one texel high: clamped in v
-    wraps = sampler.wraps(1) + ("clamp",) if kind == "1d" else sampler.wraps(3 if kind == "3d" else 2)
-    for param, w in zip(_WRAP_PARAMS, wraps):
-        gl.tex_parameteri(target, param, _WRAP_GL[w])
-    border = (ctypes.c_float * 4)(*sampler.border)
-    gl.tex_parameterfv(target, _BORDER_COLOR, border)
-    gl.tex_parameteri(target, _MIN_FILTER, _MIN[(sampler.filter, sampler.mip)])
-    gl.tex_parameteri(target, _MAG_FILTER, _NEAREST if sampler.filter == "nearest" else _LINEAR)
-    gl.tex_parameterf(target, _MAX_ANISOTROPY, float(sampler.anisotropy))
+    _set_state((gl.tex_parameteri, gl.tex_parameterf, gl.tex_parameterfv),
+               _CUBE_MAP if kind == "cube" else _TARGET[kind], state)
+
+
+def make_sampler(ctx, kind: str, sampler: Sampler):
+    """A GL sampler object (moderngl ``Sampler``) holding ``sampler``'s hardware state, so that
+    one texture can be read with several states at once, each on its own unit (GL 3.3 keeps
+    sampler state on the texture object otherwise).  Bind it with ``.use(unit)``."""
+    gl = _gl()
+    state = _state(kind, sampler)
+    if kind == "cube":
+        gl.enable(_CUBE_SEAMLESS)
+    smp = ctx.sampler()
+    _set_state((gl.sampler_parameteri, gl.sampler_parameterf, gl.sampler_parameterfv), smp._glo, state)  # moderngl keeps the GL name private
+    return smp
 
 
 _COORD = {"1d": "c.x", "2d": "c.xy", "3d": "c.xyz", "2darray": "c.xyz", "cube": "c.xyz"}

@@ -8,7 +8,8 @@ Two paths, one signature style:
   order, so the float32 interpreter and GLSL agree to float rounding.  ``levels`` is the number of
   mip levels uploaded (GLSL 3.30 and ESSL 3.00 cannot query it).
 * **hardware**: ``tg_tex_hw_<kind>(t, coord, dx, dy, wrap)`` is ``textureGrad`` with the GL sampler
-  state of :func:`texgraph.textures.gl.apply_sampler`.  Only nearest and bilinear interpolation
+  state of :func:`texgraph.textures.gl.apply_sampler` (or a sampler object of
+  :func:`texgraph.textures.gl.make_sampler`, as the GL runner binds ``sample(..., hardware: true)``).  Only nearest and bilinear interpolation
   exist there; clamp to border needs desktop GL or ES 3.2, and linear filtering of float32 textures
   needs ``OES_texture_float_linear`` on ES.
 
@@ -35,6 +36,7 @@ SAMPLER_TYPE = {"1d": "sampler2D", "2d": "sampler2D", "3d": "sampler3D", "2darra
 HARDWARE_SAMPLER_TYPE = {**SAMPLER_TYPE, "cube": "samplerCube"}
 _SUFFIX = {"1d": "2d", "2d": "2d", "3d": "3d", "2darray": "2darray", "cube": "cube"}
 _AXES = {"1d": 1, "2d": 2, "3d": 3, "2darray": 2, "cube": 1}  # a cube map's wrap is unused
+HARDWARE_FILTERS = ("nearest", "bilinear")  # the interpolations a GL sampler has
 ESSL_PRECISION = "precision highp sampler3D;\nprecision highp sampler2DArray;"
 
 
