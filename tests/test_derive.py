@@ -354,7 +354,7 @@ HARD = {
     "abs(0)": f"abs({X})",
     "mod(x, 0)": f"mod(uv.x, {Y})",
     "smoothstep with equal edges": f"smoothstep({C}, {C}, uv.x)",
-    "remap of an empty range": f"remap(uv.x, uv.y, uv.y, 0, 1)",
+    "remap of an empty range": "remap(uv.x, uv.y, uv.y, 0, 1)",
     "over with no alpha": f"over(rgba(uv, 1, {X}), rgba(uv, 0, {Y})).x",
 }
 

@@ -4,7 +4,6 @@ diagnostics, and their agreement with the definitions on llvmpipe within the doc
 (docs/textures.md, docs/crosscheck.md, docs/derivatives.md)."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np

@@ -13,15 +13,13 @@ reads is pruned, so a scene pays only for the effects it uses; each effect's nod
 from __future__ import annotations
 
 import math
-from typing import Callable
-
 import numpy as np
 
 from ..diagnostics import Span
-from ..inputs import ALL_INPUTS, INPUTS
+from ..inputs import INPUTS
 from ..ir import Graph, Node
 from ..passes.fold import constant_value
-from ..types import BOOL, COLOR, FLOAT, RGBA, VEC2, VEC3, VEC4
+from ..types import COLOR, FLOAT, RGBA, VEC2, VEC3, VEC4
 from .ir import IR
 from .model import CHANNELS, Environment, Scene, SceneObject, channel_output
 
@@ -242,7 +240,6 @@ class _Assembler:
         return b.cmp("ge", index, b.c(0.0)), best, index
 
     def _nearest(self) -> None:
-        b = self.b
         self.hit, self.t, self.index = self._choose([(h["valid"], h["t"]) for h in self.hits])
 
     def pick(self, values: list[int]) -> int:

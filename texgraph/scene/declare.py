@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from ..diagnostics import CompileError, Diagnostic, Span, did_you_mean
 from ..lang import ast
-from ..types import COLOR, FLOAT, VEC2, VEC3, Type
+from ..types import COLOR, FLOAT, VEC2, VEC3
 from .camera import Camera
 from .model import CHANNELS, Environment, Light, Material, Scene, SceneObject, channel_output, object_matrix
 
