@@ -55,10 +55,13 @@ def measure(path) -> dict[str, float]:
 
 def run() -> str:
     once = one_time_costs()
-    rows, worst = [], 0.0
+    rows, worst, worst_scene = [], 0.0, 0.0
     for path in EXAMPLES:
         m = measure(path)
-        worst = max(worst, m["total"])
+        if path.stem.startswith("scene_"):
+            worst_scene = max(worst_scene, m["total"])
+        else:
+            worst = max(worst, m["total"])
         rows.append([f"`{path.relative_to(ROOT).as_posix()}`", f"{m['nodes']} → {m['after passes']}",
                      ms(m["parse"]), ms(m["resolve"]), ms(m["passes"]), ms(m["glsl"]), f"**{ms(m['total'])}**"])
     verdict = "meets" if worst < AIM else "misses"
@@ -72,7 +75,10 @@ def run() -> str:
         "",
         table(["example", "nodes", "parse", "resolve", "passes", "GLSL", "total"], rows),
         "",
-        f"Slowest: {ms(worst)}; the aim is under {ms(AIM)} per example, which this {verdict}.",
+        f"Slowest texture graph: {ms(worst)}; the aim is under {ms(AIM)} per example, which this {verdict}. "
+        f"A scene (`scene_*.tg`) compiles a whole renderer, camera rays, every object's intersection, "
+        f"selection and shading, into 300 to 800 nodes, and the aim does not cover it: the slowest "
+        f"takes {ms(worst_scene)}, most of it in the passes over the derivative of the intersections.",
         "",
         "Once per process, before the first compile: " +
         "; ".join(f"{what} {ms(t)}" for what, t in once) + ".",

@@ -1,7 +1,8 @@
 """What the effect economy saves: each scene example's frame time as compiled (only the effects it
 uses) against the same scene with every shading effect forced on (a tangent frame and normal
 mapping on every object, GGX specular and environment reflections on every material:
-``texgraph.scene.assemble.run(force_effects=True)``), on both backends, at 256×192.
+``texgraph.scene.assemble.run(force_effects=True)``), on both backends, at 256×192.  The forced
+flat normal is a uniform, so that no GLSL compiler can fold the tangent frame away.
 
 CPU times are this process's CPU time for one ``interp.evaluate`` (median of 3); GL times are the
 draw plus ``glFinish`` of a prepared program (median of 9, the two variants interleaved), so
@@ -75,6 +76,12 @@ def run() -> str:
         f"`benchmarks/scene_effects.py`, {W}×{H}; a ratio is the forced frame time over the built one.",
         "",
         table(header, rows),
+        "",
+        "Shading runs once per pixel, after the hit's material is picked, so forcing GGX and "
+        "reflections costs little where some material already needed them; the tangent frame is "
+        "the expensive effect, since it differentiates every object's intersection (scene_mirror, "
+        "scene_room). The GL frames of scene_room and scene_filters are dominated by texture "
+        "taps, which forcing does not add.",
         "",
     ])
 

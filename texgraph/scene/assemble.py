@@ -17,7 +17,7 @@ import numpy as np
 
 from ..diagnostics import Span
 from ..inputs import INPUTS
-from ..ir import Graph, Node
+from ..ir import Graph, Node, ParamInfo
 from ..passes.fold import constant_value
 from ..types import COLOR, FLOAT, RGBA, VEC2, VEC3, VEC4
 from .ir import IR
@@ -382,7 +382,7 @@ class _Assembler:
         for o in scene.objects:
             mat = scene.materials[o.material]
             if "normal" in mat.channels or self.force:
-                tn = self.channel(o.material, "normal")
+                tn = self.channel(o.material, "normal") if "normal" in mat.channels else self._forced_normal()
                 t, s = self.surface("tangent", mat.span), self.surface("bitangent", mat.span)
                 normals.append(b.normalize(b.sum(b.mul(t, b.comp(tn, 0)), b.mul(s, b.comp(tn, 1)),
                                                  b.mul(facing, b.comp(tn, 2)))))
@@ -445,6 +445,13 @@ class _Assembler:
         b.span = None
         surface = b.fn("mix", background, total, b.op("splat", (b.fn("clamp", opacity, b.c(0.0), b.c(1.0)),), COLOR))
         return b.select(self.hit, surface, background)
+
+    def _forced_normal(self) -> int:
+        """The flat tangent-space normal as a uniform: forced normal mapping that no GLSL compiler
+        can fold away (a constant (0, 0, 1) would let it drop the tangent frame)."""
+        if "forced_normal" not in self.out.params:
+            self.out.params["forced_normal"] = ParamInfo("forced_normal", VEC3, (0.0, 0.0, 1.0), None, None)
+        return self.b.op("param", (), VEC3, name="forced_normal")
 
     def _schlick(self, f0: int, cosine: int) -> int:
         b = self.b
