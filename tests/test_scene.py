@@ -357,3 +357,15 @@ def test_scene_examples_are_checked_where_it_counts(gl_context, path):
     report = crosscheck(compile_text(path.read_text(), str(path)).graph, 48, 48)
     assert report.passed, [o.to_json() for o in report.outputs]
     assert all(o.flagged_fraction < 0.02 for o in report.outputs), [o.to_json() for o in report.outputs]
+
+
+def test_the_language_server_knows_the_constructors():
+    from texgraph.lsp.analysis import Document
+    from texgraph.lsp.completion import complete
+
+    text = "camera c = perspective(eye: (0, 0, 3))\nmaterial m = surface(rou"
+    doc = Document(text, str(ROOT / "examples" / "x.tg"))
+    labels = [c.label for c in complete(doc, 2, 25)]
+    assert labels[:7] == ["albedo", "metallic", "roughness", "specular", "normal", "emission", "opacity"]
+    sphere = doc.callee("sphere")
+    assert sphere.detail.startswith("sphere(radius: float = 1, material: material") and "object" in sphere.detail

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from ..diagnostics import SOURCES, CompileError, Diagnostic, Span
 from ..inputs import INPUTS
+from ..scene import declare as scene_ctors
 from ..lang import ast
 from ..lang.parse import decode_source, keywords, parse_partial
 from ..lang.resolve import CONSTANTS, CONSTRUCTORS, Resolver, signature_text
@@ -333,6 +334,11 @@ class Document:
                 name, "constructor", None, name, f"{name}(...) -> {name}",
                 f"Builds a {name} from scalars and shorter vectors, in order; one scalar fills every "
                 "component."))
+        kind = scene_ctors.constructor_kind(name)
+        if kind is not None:
+            return self._builtin(("scene", name), lambda: Definition(
+                name, "constructor", None, kind, scene_ctors.signature(kind, name),
+                f"{scene_ctors.DOCS[name]}\n\n*{kind} constructor (docs/scenes.md)*"))
         return None
 
     def op_definition(self, op: OpDef) -> Definition:
@@ -346,7 +352,13 @@ class Document:
             return self.fns[id(f)].params
         op = self.resolver.ops.get(name)
         if op is None:
-            return {}
+            kind = scene_ctors.constructor_kind(name)
+            if kind is None:
+                return {}
+            sig = scene_ctors.signature(kind, name)
+            return {a.name: self._builtin(("scene_param", name, a.name), lambda a=a: Definition(
+                a.name, "scene_param", None, None, a.name, f"An argument of `{sig}`.", name))
+                for a in scene_ctors.CONSTRUCTORS[kind][name]}
         return {p.name: self._op_param_definition(op, p) for p in op.params}
 
     def _op_param_definition(self, op: OpDef, p: OpParam) -> Definition:

@@ -56,6 +56,45 @@ CONSTRUCTORS: dict[str, dict[str, list[Arg]]] = {
 }
 TEXTURE_KIND = {"latlong": "2d", "cube": "cube"}
 
+# What each constructor makes (the language server's hover; docs/scenes.md has the maths).
+DOCS: dict[str, str] = {
+    "perspective": "A pinhole camera at `eye` looking at `target`, `up` giving the roll; `fov` is the vertical field of view in degrees.",
+    "orthographic": "A parallel-projection camera at `eye` looking at `target`; `height` is the world-space height of the view.",
+    "directional": "A light from infinitely far, travelling along `direction`: irradiance `color · intensity`.",
+    "point": "A light at `position`: irradiance `color · intensity / d²`.",
+    "uniform": "An environment of one colour: the background, and the ambient light unless `ambient` says otherwise.",
+    "latlong": "An environment from an equirectangular `texture`: background, ambient (its mean) and reflections.",
+    "cube": "An environment from a cube-map `texture` (`texture t: cube = ...`): background, ambient and reflections.",
+    "surface": "A material: Lambert diffuse plus GGX specular; every channel is a graph value read at the surface.",
+    "plane": "The plane y = 0 with normal +y, `size: (w, d)` wide and deep (infinite without `size`).",
+    "box": "An axis-aligned box of `size`, centred; each face carries the unit square of `box_uv`.",
+    "sphere": "A sphere of `radius`, centred; uv is `spherical(position)`.",
+    "cylinder": "A capped cylinder about y of `radius` and `height`, centred; uv is `cylindrical` on the side.",
+    "mesh": "The triangles of an OBJ `file` (relative to this file), with its uvs and normals.",
+}
+
+
+def signature(kind: str, name: str) -> str:
+    """``sphere(radius: float = 1, material: material, ...) -> object``, for hover and completion."""
+    def value(v: tuple) -> str:
+        return f"{v[0]:g}" if len(v) == 1 else "(" + ", ".join(f"{x:g}" for x in v) + ")"
+
+    def arg(a: Arg) -> str:
+        if a.kind == "channel":
+            t, default = CHANNELS[a.name]
+            return f"{a.name}: {t.name} = {value(default)}"
+        t = a.kind if isinstance(a.kind, str) else a.kind.name
+        if a.default is REQUIRED:
+            return f"{a.name}: {t}"
+        return f"{a.name}: {t}" + (" = none" if a.default is None else f" = {value(a.default)}")
+
+    return f"{name}({', '.join(arg(a) for a in CONSTRUCTORS[kind][name])}) -> {kind}"
+
+
+def constructor_kind(name: str) -> str | None:
+    """The scene declaration kind whose constructor ``name`` is, or None."""
+    return next((kind for kind, ctors in CONSTRUCTORS.items() if name in ctors), None)
+
 
 def _bind(d: ast.SceneDecl) -> tuple[list[Arg], dict[str, ast.Expr]]:
     call = d.call
