@@ -244,9 +244,10 @@ def test_every_public_ops_derivative_agrees_on_gl(gl_context, name):
 def test_every_op_is_exercised():
     used = {n.op for _, expr, t in CASES for n in graph_of(expr, t).nodes}
     used |= {n.op for name in DIFFERENTIABLE for n in public_graph(name).nodes}
-    # 'effect' (the scene pass's marker, the identity) is differentiated in every scene that
-    # filters a texture: tests/test_scene.py checks those derivatives against finite differences.
-    used |= {"effect"}
+    # 'effect' and 'region' (the scene pass's markers, identities) are differentiated in every
+    # scene that filters a texture: tests/test_scene.py checks those derivatives against finite
+    # differences.
+    used |= {"effect", "region"}
     # dx, dy, filterwidth are lowered away (tested below); the ops that refuse are checked for
     # their diagnostic instead, and none of CASES asks for second derivatives of noise.
     assert set(all_ops()) - used - set(REFUSING) == set(derive.LOWERED)

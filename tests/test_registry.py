@@ -42,6 +42,10 @@ INTERNAL_SYNTAX = {
 INTERNAL_SCENES = {
     "effect": "camera c = perspective(eye: (0, 0, 3))\nlight l = directional(direction: (0, 0, -1))\n"
               "material m = surface(albedo: (uv.x, uv.y, 0.5))\nobject o = sphere(material: m)\n",
+    "region": "camera c = perspective(eye: (0, 1, 3))\nlight l = directional(direction: (0, -1, -1))\n"
+              "material m = surface(albedo: (uv.x, uv.y, 0.5))\n"
+              "material n = surface(albedo: (position.x, 0.5, position.z))\nobject o = sphere(material: m)\n"
+              "object p = plane(size: (4, 4), material: n, translate: (0, -1, 0))\n",
 }
 
 

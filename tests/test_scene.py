@@ -369,3 +369,24 @@ def test_the_language_server_knows_the_constructors():
     assert labels[:7] == ["albedo", "metallic", "roughness", "specular", "normal", "emission", "opacity"]
     sphere = doc.callee("sphere")
     assert sphere.detail.startswith("sphere(radius: float = 1, material: material") and "object" in sphere.detail
+
+
+def test_each_material_is_evaluated_on_its_own_pixels_only(monkeypatch):
+    """The interpreter evaluates what only one material needs on the pixels of the objects that
+    wear it, and the image is bit for bit the one of evaluating everything everywhere."""
+    graph = scene((ROOT / "examples" / "scene_filters.tg").read_text())
+    masked = interp.evaluate(graph, 48, 36)["color"]
+    sizes = []
+    real = interp.eval_node
+
+    def spy(ev, g, node, args):
+        if node.op == "sample":
+            sizes.append(np.shape(args[0])[0])
+        return real(ev, g, node, args)
+
+    monkeypatch.setattr(interp, "eval_node", spy)
+    interp.evaluate(graph, 48, 36)
+    assert len(sizes) == 4 and sum(sizes) < 48 * 36  # four strips, each sampled on its own pixels
+    monkeypatch.setattr(interp, "_region_index", lambda order: None)
+    everywhere = interp.evaluate(graph, 48, 36)["color"]
+    assert np.array_equal(masked, everywhere)

@@ -507,7 +507,7 @@ def _noise_floor(*values: np.ndarray) -> np.ndarray:
 
 
 # Ops that move values without arithmetic: both backends give the very bits they were given.
-MOVES = frozenset({"select", "select_lt", "swizzle", "construct", "splat", "neg", "effect"})
+MOVES = frozenset({"select", "select_lt", "swizzle", "construct", "splat", "neg", "effect", "region"})
 
 
 def _inherited_flags(node: Node, args: list["_Value"], args64: list, pixels: int) -> np.ndarray:

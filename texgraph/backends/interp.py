@@ -77,7 +77,7 @@ def bake_inputs(x0: int, y0: int, w: int, h: int, width: int, height: int, dtype
     px, py = dtype(1) / dtype(width), dtype(1) / dtype(height)
     n = uv.shape[0]
     seeds = {"uv_dx": (px, 0), "uv_dy": (0, py), "position_dx": (px, 0, 0), "position_dy": (0, py, 0)}
-    out = {"uv": uv, "position": position, "aspect": np.asarray(width / height, dtype=dtype),
+    out = {"uv": uv, "position": position, "aspect": np.full(uv.shape[0], width / height, dtype=dtype),
            **{k: np.broadcast_to(np.array(v, dtype=dtype), (n, len(v))) for k, v in seeds.items()},
            **{k: np.broadcast_to(np.array(v, dtype=dtype), (n, len(v))) for k, v in BAKE_CONSTANTS.items()},
            **{k: position for k in BAKE_ALIASES}}
@@ -96,6 +96,41 @@ def tiles(width: int, height: int, tile_pixels: int) -> Iterator[tuple[int, int,
             yield x0, y0, min(tw, width - x0), min(th, height - y0)
 
 
+class _Masks:
+    """Per tile: which pixels each domain holds (from the hit-object index), and moving a value
+    between a domain and a smaller or larger one.  A value of a domain holds its pixels only, in
+    order (a compact array); ``ALL`` holds every pixel of the tile."""
+
+    def __init__(self, pixels: int):
+        self.pixels = pixels
+        self.index: np.ndarray | None = None
+        self._masks: dict[frozenset, np.ndarray] = {}
+
+    def mask(self, dom: frozenset | None) -> np.ndarray:
+        if dom is ALL:
+            return np.ones(self.pixels, dtype=bool)
+        if dom not in self._masks:
+            self._masks[dom] = np.isin(self.index, np.array(sorted(dom), dtype=self.index.dtype))
+        return self._masks[dom]
+
+    def narrow(self, value: np.ndarray, have: frozenset | None, want: frozenset | None) -> np.ndarray:
+        """A value of domain ``have`` restricted to ``want`` (a subset of it)."""
+        if have == want:
+            return value
+        if have is ALL:
+            return np.asarray(value)[self.mask(want)]
+        return np.asarray(value)[self.mask(want)[self.mask(have)]]
+
+    def widen(self, value: np.ndarray, have: frozenset | None, want: frozenset | None, uniform: bool) -> np.ndarray:
+        """A value of domain ``have`` in the larger domain ``want``, zero where it was not needed."""
+        if uniform or have == want:
+            return value
+        value = np.asarray(value)
+        out = np.zeros((int(self.mask(want).sum()),) + value.shape[1:], dtype=value.dtype)
+        out[self.mask(have)[self.mask(want)]] = value
+        return out
+
+
 def schedule(graph: Graph, roots: list[int]) -> tuple[list[Node], dict[int, int]]:
     """The nodes ``roots`` need, in evaluation order, and the position of each value's last use
     (after which it can be dropped)."""
@@ -108,6 +143,43 @@ def schedule(graph: Graph, roots: list[int]) -> tuple[list[Node], dict[int, int]
     return order, last_use
 
 
+ALL = None  # the domain of a node every pixel needs
+
+
+def domains(order: list[Node], roots: list[int]) -> dict[int, frozenset | None]:
+    """Per node, the hit objects on whose pixels its value is needed (``ALL``: every pixel).
+
+    A scene marks each material's channels with ``region(x, index) {objects}`` before it picks
+    them per object (texgraph/scene/assemble.py): ``x`` is needed only where the pixel's hit
+    object is one of ``objects``.  Needs flow from the outputs back to the arguments, and a node
+    needed by several takes the union; inputs are always whole (they cost nothing to read)."""
+    need: dict[int, frozenset | None] = {r: ALL for r in roots}
+    for n in reversed(order):
+        mine = need.get(n.id, frozenset())
+        if n.op == "input":
+            mine = need[n.id] = ALL
+        for k, a in enumerate(n.args):
+            wanted = mine
+            if n.op == "region" and k == 0:
+                objects = frozenset(n.attr("objects"))
+                wanted = objects if mine is ALL else mine & objects
+            have = need.get(a, frozenset())
+            need[a] = ALL if have is ALL or wanted is ALL else have | wanted
+    return need
+
+
+def _region_index(order: list[Node]) -> int | None:
+    """The node of the hit-object index that the scene's regions read (one per scene)."""
+    return next((n.args[1] for n in order if n.op == "region"), None)
+
+
+def _index_first(order: list[Node], graph: Graph, index: int) -> list[Node]:
+    """``order`` with the index's own ancestors first (still topological): the masks of the
+    regions come from it, so it is known before any region's node is evaluated."""
+    before = graph.reachable([index])
+    return [n for n in order if n.id in before] + [n for n in order if n.id not in before]
+
+
 def evaluate(graph: Graph, width: int, height: int, *, outputs: list[str] | None = None,
              precision: str = "f32", params: dict[str, tuple] | None = None,
              tile_pixels: int = DEFAULT_TILE, extra: dict[str, np.ndarray] | None = None,
@@ -118,6 +190,12 @@ def evaluate(graph: Graph, width: int, height: int, *, outputs: list[str] | None
     names = list(outputs or graph.outputs)
     roots = [graph.outputs[n] for n in names]
     order, last_use = schedule(graph, roots)
+    index = _region_index(order)
+    need: dict[int, frozenset | None] = {}
+    if index is not None:
+        order = _index_first(order, graph, index)
+        last_use = {a: pos for pos, n in enumerate(order) for a in n.args}
+        need = domains(order, roots)
     keep = set(roots)
     results = {n: np.zeros((height, width, graph.nodes[graph.outputs[n]].type.width), dtype=dtype) for n in names}
     ev = Eval(dtype, params=param_values(graph, params, dtype))
@@ -135,9 +213,22 @@ def evaluate(graph: Graph, width: int, height: int, *, outputs: list[str] | None
         for t_index, (x0, y0, w, h) in enumerate(all_tiles):
             ev.inputs = bake_inputs(x0, y0, w, h, width, height, dtype, extra)
             values: dict[int, np.ndarray] = dict(uniform)
+            masks = _Masks(w * h)
             for pos, n in enumerate(order):
                 if not is_uniform[n.id]:
-                    values[n.id] = eval_node(ev, graph, n, [values[a] for a in n.args])
+                    dom = need.get(n.id, ALL)
+                    if n.id == index:
+                        values[n.id] = eval_node(ev, graph, n, [values[a] for a in n.args])
+                        masks.index = np.asarray(values[n.id])
+                    elif dom is ALL and n.op != "region":
+                        values[n.id] = eval_node(ev, graph, n, [values[a] for a in n.args])
+                    elif n.op == "region":  # x on its objects' pixels, widened to the region's own
+                        x_dom = need.get(n.args[0], ALL)
+                        values[n.id] = masks.widen(values[n.args[0]], x_dom, dom, is_uniform[n.args[0]])
+                    else:
+                        args = [values[a] if is_uniform[a] else masks.narrow(values[a], need.get(a, ALL), dom)
+                                for a in n.args]
+                        values[n.id] = eval_node(ev, graph, n, args)
                 for a in dict.fromkeys(n.args):  # once each: `q * q` uses one value twice
                     if last_use.get(a) == pos and a not in keep and not is_uniform[a]:
                         del values[a]

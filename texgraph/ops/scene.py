@@ -30,6 +30,20 @@ def _clamped_d(d, node, dargs):
     return d.select_lt(away, half, d.neg(dargs[0]), None)
 
 
+def _region_d(d, node, dargs):
+    if dargs[0] is None:
+        return None
+    return d.op("region", (dargs[0], node.args[1]), node.type, objects=node.attr("objects"))
+
+
+op("region", "region(x: A, index: float) -> A",
+   "The value `x`, needed only at pixels whose hit object `index` is one of `objects`: a material "
+   "channel before the scene picks it per object. Evaluates to `x`; the interpreter evaluates what "
+   "only a region needs on that region's pixels alone (docs/scenes.md).",
+   numpy=lambda ev, x, index, *, objects: x, glsl=lambda g, node, args: args["x"], family=F, hidden=True,
+   accuracy="exact", derivative=_region_d)
+
+
 op("roughness_from_smoothness", "roughness_from_smoothness(smoothness: T) -> T",
    """Perceptual roughness from a smoothness (gloss) map: `1 − smoothness`, clamped to [0, 1].
 

@@ -326,7 +326,15 @@ class _Assembler:
         return self.b.c(default, t)
 
     def per_object(self, name: str) -> int:
-        return self.pick([self.channel(o.material, name) for o in self.scene.objects])
+        return self.pick([self.region(self.channel(o.material, name), o.material) for o in self.scene.objects])
+
+    def region(self, value: int, material: str) -> int:
+        """``value`` marked as needed only on the pixels of the objects that wear ``material``
+        (constants are not marked: they cost nothing anywhere)."""
+        if self.out.nodes[value].op == "const":
+            return value
+        objects = tuple(float(o.index) for o in self.scene.objects if o.material == material)
+        return self.b.op("region", (value, self.index), self.b.t(value), objects=objects)
 
     def _is_zero(self, name: str) -> bool:
         """Whether channel ``name`` is the constant 0 on every object."""
@@ -384,8 +392,8 @@ class _Assembler:
             if "normal" in mat.channels or self.force:
                 tn = self.channel(o.material, "normal") if "normal" in mat.channels else self._forced_normal()
                 t, s = self.surface("tangent", mat.span), self.surface("bitangent", mat.span)
-                normals.append(b.normalize(b.sum(b.mul(t, b.comp(tn, 0)), b.mul(s, b.comp(tn, 1)),
-                                                 b.mul(facing, b.comp(tn, 2)))))
+                normals.append(self.region(b.normalize(b.sum(b.mul(t, b.comp(tn, 0)), b.mul(s, b.comp(tn, 1)),
+                                                             b.mul(facing, b.comp(tn, 2)))), o.material))
             else:
                 normals.append(facing)
         n = self.pick(normals)
