@@ -390,3 +390,12 @@ def test_each_material_is_evaluated_on_its_own_pixels_only(monkeypatch):
     monkeypatch.setattr(interp, "_region_index", lambda order: None)
     everywhere = interp.evaluate(graph, 48, 36)["color"]
     assert np.array_equal(masked, everywhere)
+
+
+def test_a_scene_without_light_warns_but_compiles():
+    g = scene("camera c = perspective(eye: (0, 0, 3))\nmaterial m = surface(emission: #ff8000)\n"
+              "object o = sphere(material: m)\n")
+    (w,) = g.warnings
+    assert w.severity == "warning" and "no light and no environment" in w.message and w.span.line == 1
+    lit = scene(BASE + "material m = surface()\nobject o = sphere(material: m)\n")
+    assert not lit.warnings

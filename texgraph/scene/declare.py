@@ -155,6 +155,10 @@ class SceneDeclarer:
                                     hint="add one, e.g. 'object ball = sphere(material: m)'"))
         if diags:
             raise CompileError(diags)
+        if not scene.lights and scene.environment is None:
+            self.r.diags.append(Diagnostic(
+                "the scene has no light and no environment: only emission will show", decls[0].span,
+                severity="warning", hint="add one, e.g. 'light sun = directional(direction: (-1, -1, -1))'"))
         return scene
 
     # ---------------------------------------------------------------- argument values
