@@ -32,8 +32,10 @@ def function_name(output: str) -> str:
 
 
 def float_literal(v: float) -> str:
-    """A GLSL literal that parses to the float32 nearest ``v``."""
-    f = np.float32(v)
+    """A GLSL literal that parses to the float32 nearest ``v`` (beyond float32's range: ±inf,
+    as the cast rounds)."""
+    with np.errstate(over="ignore"):
+        f = np.float32(v)
     if not np.isfinite(f):
         bits = struct.unpack("<I", struct.pack("<f", f))[0]
         return f"uintBitsToFloat({bits:#010x}u)"
