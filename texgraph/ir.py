@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from .diagnostics import Diagnostic, Span
-from .types import Type
+from .types import FLOAT, Type, float_type, join
 
 
 @dataclass(frozen=True)
@@ -163,3 +163,75 @@ def _fmt(v: Any) -> str:
     if isinstance(v, float):
         return repr(v)
     return str(v)
+
+
+class NodeBuilder:
+    """Appends nodes to ``graph`` by op, with the resolver's promotion (a scalar operand is
+    splatted to the other's width); every node gets ``span``.  The arithmetic takes node ids and
+    treats ``None`` as zero, which derivative rules rely on (texgraph/passes/derive.py); the scene
+    pass builds on it too (texgraph/scene/ir.py)."""
+
+    def __init__(self, graph: Graph):
+        self.graph = graph
+        self.span: Span | None = None  # given to new nodes
+
+    # ---------------------------------------------------------------- nodes
+    def type(self, nid: int) -> Type:
+        return self.graph.nodes[nid].type
+
+    def op(self, op_name: str, args: tuple[int, ...] | list[int], type: Type, **attrs: Any) -> int:
+        """A node of any op (its arguments already of the types the op takes)."""
+        return self.graph.add(op_name, tuple(args), type, self.span, **attrs)
+
+    def const(self, value: float | tuple[float, ...], type: Type = FLOAT) -> int:
+        """A constant: one value for every component, or one per component."""
+        v = tuple(float(x) for x in value) if isinstance(value, tuple) else (float(value),) * type.width
+        return self.op("const", (), type, value=v)
+
+    def splat(self, x: int, type: Type) -> int:
+        return self.op("splat", (x,), type)
+
+    def swizzle(self, v: int | None, *index: int) -> int | None:
+        if v is None:
+            return None
+        return self.op("swizzle", (v,), FLOAT if len(index) == 1 else float_type(len(index)), index=index)
+
+    def _pair(self, a: int, b: int) -> tuple[int, int, Type]:
+        ta, tb = self.type(a), self.type(b)
+        if ta.width == 1 and tb.width > 1:
+            a = self.splat(a, tb)
+        elif tb.width == 1 and ta.width > 1:
+            b = self.splat(b, ta)
+        t = join(ta, tb)
+        assert t is not None and t.is_float, (ta, tb)
+        return a, b, t
+
+    def _binary(self, name: str, a: int, b: int) -> int:
+        a, b, t = self._pair(a, b)
+        return self.op(name, (a, b), t)
+
+    def add(self, a: int | None, b: int | None) -> int | None:
+        if a is None or b is None:
+            return b if a is None else a
+        return self._binary("add", a, b)
+
+    def sub(self, a: int | None, b: int | None) -> int | None:
+        if b is None:
+            return a
+        return self.neg(b) if a is None else self._binary("sub", a, b)
+
+    def mul(self, a: int | None, b: int | None) -> int | None:
+        return None if a is None or b is None else self._binary("mul", a, b)
+
+    def div(self, a: int | None, b: int | None) -> int | None:
+        """``a / b`` with texgraph's division: ``x / 0 = 0``, so a None ``b`` gives None too."""
+        return None if a is None or b is None else self._binary("div", a, b)
+
+    def neg(self, a: int | None) -> int | None:
+        return None if a is None else self.op("neg", (a,), self.type(a))
+
+    def dot(self, a: int | None, b: int | None) -> int | None:
+        return None if a is None or b is None else self.op("dot", (a, b), FLOAT)
+
+    def input(self, name: str, type: Type) -> int:
+        return self.op("input", (), type, name=name)

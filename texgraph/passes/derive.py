@@ -13,91 +13,30 @@ asks for no derivative is returned unchanged.  docs/derivatives.md describes the
 """
 from __future__ import annotations
 
-from typing import Any
-
-from ..diagnostics import CompileError, Diagnostic, Span
-from ..ir import Graph, Node
+from ..diagnostics import CompileError, Diagnostic
+from ..ir import Graph, Node, NodeBuilder
 from ..ops.registry import PIECEWISE_CONSTANT, DerivativeError, get
-from ..types import FLOAT, Type, float_type, join
+from ..types import Type, float_type
 
 # The ops this pass lowers: what each asks for.
 LOWERED = ("dx", "dy", "filterwidth")
 DERIVATIVES = ("analytic", "hardware")  # how: the IR of the derivative, or the GPU's dFdx/dFdy
 
 
-class Builder:
+class Builder(NodeBuilder):
     """Builds derivative nodes along one direction (``'x'`` or ``'y'``) into a graph; what a
-    derivative rule receives as ``d``.  Arithmetic helpers take node ids and treat ``None`` as
-    zero (so a rule can pass an argument's missing derivative straight through) and splat a
-    scalar operand to the other's width."""
+    derivative rule receives as ``d``.  The arithmetic of :class:`texgraph.ir.NodeBuilder`
+    treats ``None`` as zero, so a rule can pass an argument's missing derivative straight
+    through."""
 
     def __init__(self, graph: Graph, direction: str):
-        self.graph = graph
-        self.direction = direction
-        self.span: Span | None = None  # given to new nodes: the node being differentiated
+        super().__init__(graph)
+        self.direction = direction  # self.span: the node being differentiated
         self._memo: dict[int, int | None] = {}
-
-    # ---------------------------------------------------------------- nodes
-    def type(self, nid: int) -> Type:
-        return self.graph.nodes[nid].type
-
-    def op(self, op_name: str, args: tuple[int, ...] | list[int], type: Type, **attrs: Any) -> int:
-        """A node of any op (its arguments already of the types the op takes)."""
-        return self.graph.add(op_name, tuple(args), type, self.span, **attrs)
-
-    def const(self, value: float | tuple[float, ...], type: Type = FLOAT) -> int:
-        """A constant: one value for every component, or one per component."""
-        v = tuple(float(x) for x in value) if isinstance(value, tuple) else (float(value),) * type.width
-        return self.op("const", (), type, value=v)
 
     def dense(self, nid: int | None, type: Type) -> int:
         """``nid``, or a zero of ``type`` where it is None."""
         return self.const(0.0, type) if nid is None else nid
-
-    def splat(self, x: int, type: Type) -> int:
-        return self.op("splat", (x,), type)
-
-    def swizzle(self, v: int | None, *index: int) -> int | None:
-        if v is None:
-            return None
-        return self.op("swizzle", (v,), FLOAT if len(index) == 1 else float_type(len(index)), index=index)
-
-    def _pair(self, a: int, b: int) -> tuple[int, int, Type]:
-        ta, tb = self.type(a), self.type(b)
-        if ta.width == 1 and tb.width > 1:
-            a = self.splat(a, tb)
-        elif tb.width == 1 and ta.width > 1:
-            b = self.splat(b, ta)
-        t = join(ta, tb)
-        assert t is not None and t.is_float, (ta, tb)
-        return a, b, t
-
-    def _binary(self, name: str, a: int, b: int) -> int:
-        a, b, t = self._pair(a, b)
-        return self.op(name, (a, b), t)
-
-    def add(self, a: int | None, b: int | None) -> int | None:
-        if a is None or b is None:
-            return b if a is None else a
-        return self._binary("add", a, b)
-
-    def sub(self, a: int | None, b: int | None) -> int | None:
-        if b is None:
-            return a
-        return self.neg(b) if a is None else self._binary("sub", a, b)
-
-    def mul(self, a: int | None, b: int | None) -> int | None:
-        return None if a is None or b is None else self._binary("mul", a, b)
-
-    def div(self, a: int | None, b: int | None) -> int | None:
-        """``a / b`` with texgraph's division: ``x / 0 = 0``, so a None ``b`` gives None too."""
-        return None if a is None or b is None else self._binary("div", a, b)
-
-    def neg(self, a: int | None) -> int | None:
-        return None if a is None else self.op("neg", (a,), self.type(a))
-
-    def dot(self, a: int | None, b: int | None) -> int | None:
-        return None if a is None or b is None else self.op("dot", (a, b), FLOAT)
 
     def select_lt(self, x: int, y: int, a: int | None, b: int | None) -> int | None:
         """Per component, ``a`` where ``x < y``, else ``b`` (the deriv family's ``select_lt``)."""
@@ -125,9 +64,6 @@ class Builder:
         if node.op == "splat" and self.graph.nodes[node.args[0]].op == "const":
             return self.graph.nodes[node.args[0]].attr("value")
         return None
-
-    def input(self, name: str, type: Type) -> int:
-        return self.op("input", (), type, name=name)
 
     # ---------------------------------------------------------------- differentiation
     def derive(self, root: int) -> int | None:

@@ -55,12 +55,12 @@ class _Assembler:
         b, scene = self.b, self.scene
         cam = scene.camera
         b.span = cam.span
-        self.screen = b.inp("uv", VEC2)
-        aspect = b.inp("aspect", FLOAT)
+        self.screen = b.input("uv", VEC2)
+        aspect = b.input("aspect", FLOAT)
         r, u, f = cam.frame()
         self.frame = (r, u, f)
         n = b.sub(b.mul(self.screen, b.c(2.0)), b.c(1.0))
-        nx, ny = b.comp(n, 0), b.comp(n, 1)
+        nx, ny = b.swizzle(n, 0), b.swizzle(n, 1)
         if cam.kind == "perspective":
             k = cam.tan_half
             d = b.sum(b.c(f, VEC3), b.mul(b.mul(nx, b.mul(aspect, b.c(k))), b.c(r, VEC3)),
@@ -83,7 +83,7 @@ class _Assembler:
             if "." in name:
                 continue  # a material channel: shaded above
             value = self._copy(nid)
-            zero = b.c(0.0, self.b.t(value))
+            zero = b.c(0.0, self.b.type(value))
             outputs[name] = b.select(self.hit, value, zero)
             spans[name] = self.src.output_spans.get(name)
         self.out.outputs, self.out.output_spans = outputs, spans
@@ -133,9 +133,9 @@ class _Assembler:
 
     def _plane(self, obj: SceneObject, o: int, d: int) -> dict[str, int]:
         b = self.b
-        t = b.div(b.neg(b.comp(o, 1)), b.comp(d, 1))
-        x = b.add(b.comp(o, 0), b.mul(b.comp(d, 0), t))
-        z = b.add(b.comp(o, 2), b.mul(b.comp(d, 2), t))
+        t = b.div(b.neg(b.swizzle(o, 1)), b.swizzle(d, 1))
+        x = b.add(b.swizzle(o, 0), b.mul(b.swizzle(d, 0), t))
+        z = b.add(b.swizzle(o, 2), b.mul(b.swizzle(d, 2), t))
         p = b.vec(x, b.c(0.0), z)  # on the plane exactly: a 3D pattern sees y = 0, not rounding noise
         valid = b.cmp("gt", t, b.c(EPSILON_T))
         if obj.size:
@@ -155,16 +155,16 @@ class _Assembler:
         t1 = b.div(b.sub(b.neg(half), o), safe)
         t2 = b.div(b.sub(half, o), safe)
         lo, hi = b.fn("min", t1, t2), b.fn("max", t1, t2)
-        near = b.fn("max", b.fn("max", b.comp(lo, 0), b.comp(lo, 1)), b.comp(lo, 2))
-        far = b.fn("min", b.fn("min", b.comp(hi, 0), b.comp(hi, 1)), b.comp(hi, 2))
+        near = b.fn("max", b.fn("max", b.swizzle(lo, 0), b.swizzle(lo, 1)), b.swizzle(lo, 2))
+        far = b.fn("min", b.fn("min", b.swizzle(hi, 0), b.swizzle(hi, 1)), b.swizzle(hi, 2))
         t, ahead = self._first(near, far)
         p = b.add(o, b.mul(d, t))
         q = b.div(p, half)
         a = b.fn("abs", q)
-        ax, ay, az = (b.comp(a, i) for i in range(3))
+        ax, ay, az = (b.swizzle(a, i) for i in range(3))
         unit = []
         for i in range(3):
-            s = b.select(b.cmp("ge", b.comp(q, i), b.c(0.0)), b.c(1.0), b.c(-1.0))
+            s = b.select(b.cmp("ge", b.swizzle(q, i), b.c(0.0)), b.c(1.0), b.c(-1.0))
             axis = [b.c(0.0)] * 3
             axis[i] = s
             unit.append(b.vec(*axis))
@@ -184,26 +184,26 @@ class _Assembler:
         eps = b.c(EPSILON_T)
 
         def on_side(t: int) -> int:
-            y = b.add(b.comp(o, 1), b.mul(b.comp(d, 1), t))
+            y = b.add(b.swizzle(o, 1), b.mul(b.swizzle(d, 1), t))
             return b.both(b.both(real, b.cmp("gt", t, eps)), b.cmp("le", b.fn("abs", y), h2))
 
         def on_cap(t: int) -> int:
             p = b.add(o, b.mul(d, t))
-            r2 = b.add(b.mul(b.comp(p, 0), b.comp(p, 0)), b.mul(b.comp(p, 2), b.comp(p, 2)))
+            r2 = b.add(b.mul(b.swizzle(p, 0), b.swizzle(p, 0)), b.mul(b.swizzle(p, 2), b.swizzle(p, 2)))
             return b.both(b.cmp("gt", t, eps), b.cmp("le", r2, b.c(radius * radius)))
 
-        top = b.div(b.sub(h2, b.comp(o, 1)), b.comp(d, 1))
-        bottom = b.div(b.sub(b.neg(h2), b.comp(o, 1)), b.comp(d, 1))
+        top = b.div(b.sub(h2, b.swizzle(o, 1)), b.swizzle(d, 1))
+        bottom = b.div(b.sub(b.neg(h2), b.swizzle(o, 1)), b.swizzle(d, 1))
         cands = [(on_side(near), near), (on_side(far), far), (on_cap(top), top), (on_cap(bottom), bottom)]
         valid, t, part = self._choose(cands)
         p = b.add(o, b.mul(d, t))
         side_n = b.normalize(b.matvec(flat, p))
-        cap_n = b.select(b.cmp("gt", b.comp(p, 1), b.c(0.0)), b.c((0.0, 1.0, 0.0), VEC3), b.c((0.0, -1.0, 0.0), VEC3))
+        cap_n = b.select(b.cmp("gt", b.swizzle(p, 1), b.c(0.0)), b.c((0.0, 1.0, 0.0), VEC3), b.c((0.0, -1.0, 0.0), VEC3))
         is_side = b.cmp("lt", part, b.c(1.5))
         cyl = b.op("cylindrical", (p, b.c(0.0, VEC3)), VEC2)
-        side_uv = b.vec2(b.comp(cyl, 0), b.add(b.mul(b.comp(p, 1), b.c(1 / height)), b.c(0.5)))
+        side_uv = b.vec2(b.swizzle(cyl, 0), b.add(b.mul(b.swizzle(p, 1), b.c(1 / height)), b.c(0.5)))
         k = 1 / (2 * radius)
-        cap_uv = b.vec2(b.add(b.mul(b.comp(p, 0), b.c(k)), b.c(0.5)), b.sub(b.c(0.5), b.mul(b.comp(p, 2), b.c(k))))
+        cap_uv = b.vec2(b.add(b.mul(b.swizzle(p, 0), b.c(k)), b.c(0.5)), b.sub(b.c(0.5), b.mul(b.swizzle(p, 2), b.c(k))))
         return {"valid": valid, "t": t, "p": p, "n": b.select(is_side, side_n, cap_n),
                 "uv": b.select(is_side, side_uv, cap_uv)}
 
@@ -212,7 +212,7 @@ class _Assembler:
         (held constant over the pixel), so that the derive pass differentiates the ray there."""
         b = self.b
         record = self._mesh_input("mesh_hit", VEC4)
-        valid = b.both(b.cmp("gt", b.comp(record, 3), b.c(0.5)), b.cmp("eq", b.comp(record, 1), b.c(float(obj.index))))
+        valid = b.both(b.cmp("gt", b.swizzle(record, 3), b.c(0.5)), b.cmp("eq", b.swizzle(record, 1), b.c(float(obj.index))))
         anchor = self._mesh_input("mesh_object_position", VEC3)
         face = self._mesh_input("mesh_face_normal", VEC3)
         t = b.div(b.dot(b.sub(anchor, o), face), b.dot(d, face))
@@ -226,7 +226,7 @@ class _Assembler:
     def _mesh_input(self, name: str, type) -> int:
         key = f"input {name}"
         if key not in self.memo:
-            self.memo[key] = self.b.effect(self.b.inp(name, type), "mesh pass")
+            self.memo[key] = self.b.effect(self.b.input(name, type), "mesh pass")
         return self.memo[key]
 
     def _choose(self, cands: list[tuple[int, int]]) -> tuple[int, int, int]:
@@ -297,8 +297,8 @@ class _Assembler:
         dp1, dp2 = b.op("dx", (p,), VEC3), b.op("dy", (p,), VEC3)
         duv1, duv2 = b.op("dx", (uv,), VEC2), b.op("dy", (uv,), VEC2)
         dp2perp, dp1perp = b.cross(dp2, n), b.cross(n, dp1)
-        t = b.add(b.mul(dp2perp, b.comp(duv1, 0)), b.mul(dp1perp, b.comp(duv2, 0)))
-        s = b.add(b.mul(dp2perp, b.comp(duv1, 1)), b.mul(dp1perp, b.comp(duv2, 1)))
+        t = b.add(b.mul(dp2perp, b.swizzle(duv1, 0)), b.mul(dp1perp, b.swizzle(duv2, 0)))
+        s = b.add(b.mul(dp2perp, b.swizzle(duv1, 1)), b.mul(dp1perp, b.swizzle(duv2, 1)))
         self.memo["tangent"] = b.effect(b.normalize(t), "tangent frame")
         self.memo["bitangent"] = b.effect(b.normalize(s), "tangent frame")
 
@@ -334,7 +334,7 @@ class _Assembler:
         if self.out.nodes[value].op == "const":
             return value
         objects = tuple(float(o.index) for o in self.scene.objects if o.material == material)
-        return self.b.op("region", (value, self.index), self.b.t(value), objects=objects)
+        return self.b.op("region", (value, self.index), self.b.type(value), objects=objects)
 
     def _is_zero(self, name: str) -> bool:
         """Whether channel ``name`` is the constant 0 on every object."""
@@ -353,7 +353,7 @@ class _Assembler:
             return b.c(env.color, COLOR)
         info = env.texture
         coord = b.op("latlong", (direction,), VEC2) if env.kind == "latlong" else direction
-        ct = b.t(coord)
+        ct = b.type(coord)
         defaults = dict(info.defaults)
         texel = b.op("sample", (coord, b.op("dx", (coord,), ct), b.op("dy", (coord,), ct)), RGBA,
                      tex=info.ref, wrap=defaults.get("wrap", "repeat" if env.kind == "latlong" else "clamp"),
@@ -392,8 +392,8 @@ class _Assembler:
             if "normal" in mat.channels or self.force:
                 tn = self.channel(o.material, "normal") if "normal" in mat.channels else self._forced_normal()
                 t, s = self.surface("tangent", mat.span), self.surface("bitangent", mat.span)
-                normals.append(self.region(b.normalize(b.sum(b.mul(t, b.comp(tn, 0)), b.mul(s, b.comp(tn, 1)),
-                                                             b.mul(facing, b.comp(tn, 2)))), o.material))
+                normals.append(self.region(b.normalize(b.sum(b.mul(t, b.swizzle(tn, 0)), b.mul(s, b.swizzle(tn, 1)),
+                                                             b.mul(facing, b.swizzle(tn, 2)))), o.material))
             else:
                 normals.append(facing)
         n = self.pick(normals)
