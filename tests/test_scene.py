@@ -297,6 +297,9 @@ def test_mesh_scenes_agree_with_gl_rasterising(gl_context):
     gpu = gl.render(graph, w, h, extra=scene_render.mesh_records(graph, w, h, "gl"))["color"]
     differs = np.abs(cpu - gpu).max(axis=-1) > 1e-3
     assert differs.mean() < 0.01, differs.mean()
+    with scene_render.mesh_inputs(graph, w, h, "gl") as textures:  # the pass's textures, in place
+        assert not any(isinstance(v, np.ndarray) for v in textures.values())
+        assert np.array_equal(gl.render(graph, w, h, extra=textures)["color"], gpu)
 
 
 def diagnostics_in(folder: Path, text: str) -> list:
@@ -399,3 +402,22 @@ def test_a_scene_without_light_warns_but_compiles():
     assert w.severity == "warning" and "no light and no environment" in w.message and w.span.line == 1
     lit = scene(BASE + "material m = surface()\nobject o = sphere(material: m)\n")
     assert not lit.warnings
+
+
+def test_a_normal_mapped_mesh_takes_its_tangents_from_the_mesh_pass(gl_context):
+    from texgraph.scene import render as scene_render
+
+    src = ('texture bumps: 2d = "textures/normal.png" (data)\n'
+           "camera c = perspective(eye: (1.5, 1.2, 2.5))\nlight l = directional(direction: (-1, -1, -0.5))\n"
+           "material m = surface(normal: normal_from_map(sample(bumps, uv * 2).rgb))\n"
+           'object a = mesh("models/sphere.obj", material: m)\n'
+           "object b = sphere(radius: 0.5, material: m, translate: (1, 0, -0.5))\n")
+    graph = scene(src)
+    assert "mesh_tangent" in graph.used_inputs()  # the mesh's own, interpolated per vertex
+    assert any(n.op == "dx" or (n.op == "input" and n.attr("name") == "uv_dx") for n in graph.nodes)  # the primitive's
+    report = crosscheck(graph, 48, 48)
+    assert report.passed, [o.to_json() for o in report.outputs]
+    w = h = 48
+    cpu = interp.evaluate(graph, w, h, extra=scene_render.mesh_records(graph, w, h, "cpu"))["color"]
+    gpu = gl.render(graph, w, h, extra=scene_render.mesh_records(graph, w, h, "gl"))["color"]
+    assert (np.abs(cpu - gpu).max(axis=-1) > 1e-3).mean() < 0.01

@@ -316,14 +316,14 @@ def _render_one(file: str, graph: Graph, dests: dict[str, Path], size: tuple[int
                 bits: int | None, half: bool, view: str | None = None) -> None:
     values = overrides(graph, assignments, ignore_unknown=shared_sets)
     w, h = size
-    extra = scene_render.mesh_records(graph, w, h, backend)
-    if backend == "gl":
-        pixels = gl.render(graph, w, h, params=values, extra=extra)
-    else:
-        side = tile or DEFAULT_TILE
-        with _progress(Path(file).name) as progress:
-            pixels = interp.evaluate(graph, w, h, precision=precision, params=values,
-                                     tile_pixels=side * side, progress=progress, extra=extra)
+    with scene_render.mesh_inputs(graph, w, h, backend) as extra:
+        if backend == "gl":
+            pixels = gl.render(graph, w, h, params=values, extra=extra)
+        else:
+            side = tile or DEFAULT_TILE
+            with _progress(Path(file).name) as progress:
+                pixels = interp.evaluate(graph, w, h, precision=precision, params=values,
+                                         tile_pixels=side * side, progress=progress, extra=extra)
     for name, path in dests.items():
         shown = (color.DISPLAY, view) if graph.scene is not None and name == "color" else None
         images.write_image(path, pixels[name], graph.output_type(name), bits=bits, half=half, view=shown)

@@ -72,6 +72,8 @@ RENDERER_INPUTS: dict[str, tuple[Type, str]] = {
     "mesh_uv": (VEC2, "Interpolated texture coordinates at the mesh hit."),
     "mesh_grad_u": (VEC3, "Object-space gradient of u within the hit triangle's plane."),
     "mesh_grad_v": (VEC3, "Object-space gradient of v within the hit triangle's plane."),
+    "mesh_tangent": (VEC4, "Object-space interpolated unit tangent at the mesh hit (increasing u), "
+                           "and the bitangent's handedness in w."),
 }
 HELD: frozenset[str] = frozenset(RENDERER_INPUTS)
 MESH_INPUTS: tuple[str, ...] = tuple(n for n in RENDERER_INPUTS if n.startswith("mesh_"))

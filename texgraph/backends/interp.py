@@ -107,10 +107,9 @@ class _Masks:
         self._masks: dict[frozenset, np.ndarray] = {}
 
     def mask(self, dom: frozenset | None) -> np.ndarray:
-        if dom is ALL:
-            return np.ones(self.pixels, dtype=bool)
         if dom not in self._masks:
-            self._masks[dom] = np.isin(self.index, np.array(sorted(dom), dtype=self.index.dtype))
+            self._masks[dom] = np.ones(self.pixels, dtype=bool) if dom is ALL else \
+                np.isin(self.index, np.array(sorted(dom), dtype=self.index.dtype))
         return self._masks[dom]
 
     def narrow(self, value: np.ndarray, have: frozenset | None, want: frozenset | None) -> np.ndarray:

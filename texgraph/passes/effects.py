@@ -60,15 +60,15 @@ def analyse(graph: Graph) -> list[Effect]:
             _one(effects, seen, f"texture '{tex}' ({n.attr('filter')})", n)
         elif n.op in PROJECTIONS:
             _one(effects, seen, f"projection '{n.op}'", n)
-    seeds = sorted({n.attr("name") for n in nodes if n.op == "input" and n.attr("name") in SEEDS})
+    seeds = [n for n in nodes if n.op == "input" and n.attr("name") in SEEDS]
     if seeds:
-        # The derivative pass's nodes: who asked for them is the footprint of each texture lookup
-        # (and the tangent frame, listed as its own effect).
+        # Who asked for the derivative pass's nodes: each texture lookup's footprint and the
+        # tangent frame (listed as its own effect too); a bare dx/dy is named by its first user.
         askers = [n for n in nodes if (n.op == "sample" and any(graph.nodes[a].op != "const" for a in n.args[1:]))
                   or (n.op == "effect" and n.attr("name") == "tangent frame")]
-        name = f"derivatives (seeds {', '.join(seeds)})"
-        for n in askers or [next(u for s in nodes if s.op == "input" and s.attr("name") in SEEDS
-                                 for u in users.get(s.id, []))]:
+        askers = askers or users.get(seeds[0].id, [])[:1]
+        name = f"derivatives (seeds {', '.join(sorted({s.attr('name') for s in seeds}))})"
+        for n in askers:
             _one(effects, seen, name, n)
     return effects
 

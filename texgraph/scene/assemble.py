@@ -290,17 +290,34 @@ class _Assembler:
         return v
 
     def _tangent_frame(self) -> None:
-        """Tangent and bitangent from the derivatives of position and uv (Schüler 2013's cotangent
-        frame): exact here, because the derivatives are, and needing no per-vertex data."""
+        """Tangent and bitangent.  A mesh has its own, interpolated per vertex (Lengyel's, from
+        the mesh pass): smooth across its triangles.  Elsewhere they come from the derivatives of
+        position and uv (Schüler 2013's cotangent frame): exact for the analytic primitives,
+        because their derivatives are, and needing no per-vertex data."""
         b = self.b
-        p, uv, n = self.surface("world_position"), self.surface("uv"), self.surface("world_normal")
+        n = self.surface("world_normal")
+        frames: list[tuple[int, int]] = []
+        cotangent = None  # built once, and only if a primitive needs it
+        for o in self.scene.objects:
+            if o.shape == "mesh":
+                record = self._mesh_input("mesh_tangent", VEC4)
+                t = b.normalize(b.matvec(o.matrix[:3, :3], b.swizzle(record, 0, 1, 2)))
+                frames.append((t, b.mul(b.cross(n, t), b.swizzle(record, 3))))
+            else:
+                cotangent = cotangent or self._cotangent_frame(n)
+                frames.append(cotangent)
+        self.memo["tangent"] = b.effect(self.pick([t for t, _ in frames]), "tangent frame")
+        self.memo["bitangent"] = b.effect(self.pick([s for _, s in frames]), "tangent frame")
+
+    def _cotangent_frame(self, n: int) -> tuple[int, int]:
+        b = self.b
+        p, uv = self.surface("world_position"), self.surface("uv")
         dp1, dp2 = b.op("dx", (p,), VEC3), b.op("dy", (p,), VEC3)
         duv1, duv2 = b.op("dx", (uv,), VEC2), b.op("dy", (uv,), VEC2)
         dp2perp, dp1perp = b.cross(dp2, n), b.cross(n, dp1)
         t = b.add(b.mul(dp2perp, b.swizzle(duv1, 0)), b.mul(dp1perp, b.swizzle(duv2, 0)))
         s = b.add(b.mul(dp2perp, b.swizzle(duv1, 1)), b.mul(dp1perp, b.swizzle(duv2, 1)))
-        self.memo["tangent"] = b.effect(b.normalize(t), "tangent frame")
-        self.memo["bitangent"] = b.effect(b.normalize(s), "tangent frame")
+        return b.normalize(t), b.normalize(s)
 
     def _copy(self, nid: int) -> int:
         """The file's node ``nid`` in the scene graph, its inputs replaced by the surface's."""

@@ -74,10 +74,6 @@ class SceneObject:
     mesh: Any = None  # a texgraph.scene.mesh.Mesh
     span: Span | None = None
 
-    @property
-    def inverse(self) -> np.ndarray:
-        return np.linalg.inv(self.matrix)
-
 
 @dataclass
 class Scene:

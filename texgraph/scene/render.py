@@ -2,6 +2,9 @@
 then the graph, which does the rest (texgraph/scene/assemble.py)."""
 from __future__ import annotations
 
+from contextlib import contextmanager
+from typing import Iterator
+
 import numpy as np
 
 from ..ir import Graph
@@ -25,13 +28,36 @@ def mesh_records(graph: Graph, width: int, height: int, backend: str) -> dict[st
         return None
     placed = placed_meshes(graph)
     camera = graph.scene.camera
+    tangents = "mesh_tangent" in read  # a normal-mapped mesh: the pass interpolates them too
     if backend == "gl":
         from . import meshgl
 
-        records = meshgl.gbuffer(placed, camera, width, height)
+        records = meshgl.gbuffer(placed, camera, width, height, tangents)
     else:
         from . import meshcast
 
         origins, dirs = rays(camera, screen_uv(width, height), width / height)
-        records = meshcast.cast(placed, origins, dirs)
+        records = meshcast.cast(placed, origins, dirs, tangents)
     return {k: np.asarray(records[k], dtype=np.float32).reshape(width * height, -1) for k in read}
+
+
+@contextmanager
+def mesh_inputs(graph: Graph, width: int, height: int, backend: str) -> Iterator[dict | None]:
+    """The renderer inputs for drawing ``graph`` on ``backend``: on GL, the mesh pass's own
+    textures, which the scene's shader reads in place (no read-back and upload again), released
+    afterwards; on the CPU, :func:`mesh_records`."""
+    from ..inputs import MESH_INPUTS
+
+    read = [i for i in graph.used_inputs() if i in MESH_INPUTS]
+    if backend != "gl" or graph.scene is None or not read:
+        yield mesh_records(graph, width, height, backend)
+        return
+    from . import meshgl
+
+    textures = meshgl.gbuffer_textures(placed_meshes(graph), graph.scene.camera, width, height,
+                                       "mesh_tangent" in read)
+    try:
+        yield {k: textures[k] for k in read}
+    finally:
+        for tex in textures.values():
+            tex.release()
