@@ -416,7 +416,7 @@ def test_square_size_shorthand(graph_file, tmp_path):
 @pytest.mark.parametrize("args, message", [
     (["--backend", "gl", "--precision", "f64"], "--precision f64 needs --backend cpu"),
     (["--backend", "gl", "--tile", "4"], "--tile applies to --backend cpu"),
-    (["--tile", "0"], "--tile 0 must be at least 1"),
+    (["--tile", "0"], "--tile 0 is outside 1..16384"),
     (["--bits", "16", "--output", "height", "-o", "{dir}/h.exr"], "--bits applies to PNG and TIFF"),
     (["--half", "-o", "{dir}/h.png"], "--half applies to EXR files"),
     (["-o", "{dir}/h.jpg"], "unsupported image format '.jpg'"),

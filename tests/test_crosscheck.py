@@ -133,6 +133,23 @@ def test_a_choice_takes_the_flags_of_the_side_it_picks():
     assert doubtful.flagged["h"].all()
 
 
+def test_a_per_component_choice_between_uniform_vectors_broadcasts_its_flags():
+    # select_lt over uniform vec4 operands (params, before folding) has a (4,)-shaped condition:
+    # its components, not its pixels (this once failed to broadcast to the pixel count).
+    from texgraph.ir import Node
+    from texgraph.types import VEC4
+
+    node = Node(4, "select_lt", (0, 1, 2, 3), (), VEC4)
+    uniform = np.array([1.0, 2.0, 3.0, 4.0])
+    clean = cc._Value(uniform, np.zeros(4), np.zeros((), dtype=bool))
+    doubtful = cc._Value(uniform, np.zeros(4), np.ones((), dtype=bool))
+    args64 = [uniform, uniform[::-1], uniform, uniform]
+    flags = cc._inherited_flags(node, [clean, clean, doubtful, clean], args64, 256)
+    assert flags.shape == (256,) and flags.all()  # components 0 and 1 pick the doubtful side
+    flags = cc._inherited_flags(node, [clean, clean, clean, clean], args64, 256)
+    assert not flags.any()
+
+
 def test_mod_flags_quotients_that_may_round_to_an_integer():
     # Params reach both backends as the same float32 value, so only mod's own division can differ.
     def flagged(x: float) -> bool:
@@ -142,6 +159,17 @@ def test_mod_flags_quotients_that_may_round_to_an_integer():
     assert flagged(6.0)  # 6/2 = 3 exactly: GLSL's 2.5-ulp division may give 2.9999998
     assert not flagged(7.0)
     assert not flagged(0.0)  # 0/y is 0 in any division
+    # -FLT_MIN / 2 is subnormal: GLSL may flush it to -0, whose floor is 0, not -1.
+    assert flagged(-1.1754943508222875e-38)
+    assert not flagged(-2.350988701644575e-38 * 2)  # a normal quotient, far from an integer
+
+
+def test_mod_of_the_smallest_normal_passes_the_crosscheck(gl_context):
+    # Found by the property test: mod(-FLT_MIN, 2) is 2 on the CPU and may be -FLT_MIN on a GPU
+    # that flushes the quotient to zero; the pixels are flagged, so the gate passes.
+    g = graph_of("param x: vec4 = (0, 0, 0, -1.1754943508222875e-38)\n"
+                 "output o: vec4 = over(top: uv.xxxx, bottom: x % 2)")
+    assert crosscheck(g, 8, 8).passed
 
 
 def test_flags_excuse_only_flagged_pixels():

@@ -14,20 +14,22 @@ import click
 from . import __version__, manifest, opsdoc, watch
 from .backends import gl, interp
 from .backends.glsl import TARGETS, generate
-from .commandline import EXIT_OK, EXIT_USER, diagnosing, parse_size, report, set_option, size_option
+from .commandline import (EXIT_OK, EXIT_USER, StdoutFailed, abandon_stdout, diagnosing, emit, finish_stdout,
+                          parse_size, report, set_option, size_option)
 from .diagnostics import CompileError, Diagnostic, render_json
 from .fmt import expand, format_bytes, format_file
 from .io import color, images
 from .scene import render as scene_render
-from .io.atomic import write_text
+from .io.atomic import OutputError, check_outputs, install_signal_cleanup, write_text
 from .ir import Graph
 from .lsp import DEFAULT_DEBOUNCE_MS
 from .params import Assignment, check_declared, overrides, parse_assignments
 from .passes import effects
 from .passes.derive import DERIVATIVES
-from .pipeline import compile_file
+from .pipeline import compile_file, input_files
 
 DEFAULT_TILE = 128  # cpu tiles of 128x128 pixels
+MAX_TILE = 16384  # a tile larger than the largest image is the whole image
 # click >= 8.2 raises this for a bare 'texgraph'; older versions print the help themselves.
 _NO_ARGS_IS_HELP = getattr(click.exceptions, "NoArgsIsHelpError", ())
 
@@ -37,8 +39,14 @@ class _Group(click.Group):
     every other user mistake, instead of click's usage text and exit 2."""
 
     def main(self, *args, standalone_mode: bool = True, **kwargs):  # type: ignore[override]
+        install_signal_cleanup()  # SIGTERM and SIGHUP remove temporary files on the way out
         try:
             code = super().main(*args, standalone_mode=False, **kwargs)
+            finish_stdout()
+        except StdoutFailed as e:
+            abandon_stdout()
+            click.echo(f"texgraph: cannot write to standard output: {e}", err=True)
+            code = EXIT_USER
         except _NO_ARGS_IS_HELP as e:  # plain 'texgraph': the help, on stderr as click does
             click.echo(e.ctx.get_help(), err=True)
             code = EXIT_USER
@@ -66,10 +74,23 @@ def cli() -> None:
 
 
 def _write_text(path: str, text: str) -> None:
+    """Write an output file ('-': standard output) by the rules of :mod:`texgraph.io.atomic`."""
+    if path == "-":
+        emit(text, nl=False)
+        return
     try:
         write_text(path, text)
     except OSError as e:
         raise CompileError(Diagnostic(f"cannot write '{path}': {e.strerror or e}", None)) from None
+
+
+def _check_outputs(outputs: list[str], inputs: list[str]) -> None:
+    """No output may be an input of the run, nor two outputs one file (before anything is written)."""
+    try:
+        check_outputs(outputs, inputs)
+    except OutputError as e:
+        raise CompileError(Diagnostic(f"cannot write: {e.strerror}", None,
+                                      hint="choose another output path")) from None
 
 
 # ---------------------------------------------------------------------------------------- check
@@ -86,7 +107,7 @@ def check(files: tuple[str, ...], fmt: str) -> int:
         except CompileError as e:
             diags.extend(e.diagnostics)
     if fmt == "json":
-        click.echo(render_json(diags))
+        emit(render_json(diags))
     else:
         report(diags)
     return EXIT_USER if any(d.severity == "error" for d in diags) else EXIT_OK
@@ -103,9 +124,10 @@ _DERIVATIVES_OPTION = click.option(
 @click.option("--target", type=click.Choice(TARGETS), default="glsl330", show_default=True,
               help="glsl330: desktop GL 3.3; glsl450: Vulkan GLSL (std140 block, set 0 binding 0); "
                    "essl300: WebGL 2 / GLES 3.0.")
-@click.option("-o", "--out", "out", metavar="PATH", help="Write the GLSL here instead of stdout.")
+@click.option("-o", "--out", "out", metavar="PATH", help="Write the GLSL here instead of stdout ('-': stdout).")
 @click.option("--standalone", is_flag=True, help="Emit a complete fragment shader that writes every output.")
-@click.option("--reflect", metavar="OUT.json", help="Also write the interface manifest (uniforms, outputs, inputs).")
+@click.option("--reflect", metavar="OUT.json",
+              help="Also write the interface manifest (uniforms, outputs, inputs); '-': stdout.")
 @click.option("--output", "outputs", multiple=True, metavar="NAME",
               help="Emit only this output (repeatable); default: every output.")
 @click.option("--dump-ir", is_flag=True,
@@ -118,7 +140,11 @@ _DERIVATIVES_OPTION = click.option(
 def compile_command(file: str, target: str, out: str | None, standalone: bool, reflect: str | None,
                     outputs: tuple[str, ...], dump_ir: bool, explain: bool, derivatives: str) -> int:
     """Compile FILE to GLSL: one function per output (same input, same bytes)."""
+    if out in (None, "-") and reflect == "-":
+        raise CompileError(Diagnostic("the GLSL and the manifest cannot both go to standard output", None,
+                                      hint="give -o PATH or --reflect PATH a file"))
     compiled = compile_file(file, list(outputs) or None, keep_stages=dump_ir, derivatives=derivatives)
+    _check_outputs([p for p in (out, reflect) if p], input_files(compiled.graph, file))
     report(compiled.graph.warnings)
     for stage, text in compiled.stages:
         click.echo(f"---- IR after {stage} ----\n{text}", err=True)
@@ -129,10 +155,7 @@ def compile_command(file: str, target: str, out: str | None, standalone: bool, r
         lines += [f"  GLSL helper '{h}': needed by {', '.join(repr(u) for u in users) or 'the emitter'}"
                   for h, users in program.helpers.items()]
         click.echo("\n".join(lines), err=True)
-    if out:
-        _write_text(out, program.code)
-    else:
-        click.echo(program.code, nl=False)
+    _write_text(out or "-", program.code)
     if reflect:
         _write_text(reflect, manifest.dumps(manifest.build(compiled.graph, program, standalone)))
     return EXIT_OK
@@ -178,8 +201,8 @@ def _render_options(backend: str, precision: str, tile: int | None, out: str | N
         bad.append(Diagnostic("--precision f64 needs --backend cpu (GLSL floats are 32-bit)", None))
     if backend == "gl" and tile is not None:
         bad.append(Diagnostic("--tile applies to --backend cpu", None))
-    if tile is not None and tile < 1:
-        bad.append(Diagnostic(f"--tile {tile} must be at least 1", None))
+    if tile is not None and not 1 <= tile <= MAX_TILE:
+        bad.append(Diagnostic(f"--tile {tile} is outside 1..{MAX_TILE}", None))
     return bad
 
 
@@ -209,6 +232,8 @@ def _plan(graphs: list[tuple[str, Graph]], out: str | None, out_dir: str | None,
                                               hint="render them into different --out-dir folders"))
             seen[path] = f
         plans.append((f, graph, dests))
+    inputs = [i for f, graph in graphs for i in input_files(graph, f)]
+    _check_outputs([str(p) for p in seen], inputs)
     return plans
 
 
@@ -339,7 +364,7 @@ def _render_one(file: str, graph: Graph, dests: dict[str, Path], size: tuple[int
 def ops(name: str | None, fmt: str) -> int:
     """List every op with its signature and documentation (or just op NAME), with the operators,
     constructors, built-in inputs and constants."""
-    click.echo(opsdoc.render(fmt, name), nl=False)
+    emit(opsdoc.render(fmt, name), nl=False)
     return EXIT_OK
 
 
@@ -384,9 +409,9 @@ def fmt_command(files: tuple[str, ...], check: bool) -> int:
         changed |= differs
         if check:
             if differs:
-                click.echo("<stdin>" if f == "-" else f)
+                emit("<stdin>" if f == "-" else f)
         elif f == "-":
-            click.echo(new, nl=False)
+            emit(new, nl=False)
         elif differs:
             _write_text(f, new)
             click.echo(f"formatted {f}", err=True)

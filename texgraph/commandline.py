@@ -5,7 +5,9 @@ cycle."""
 from __future__ import annotations
 
 import functools
+import os
 import re
+import sys
 from typing import Any, Callable, Iterable
 
 import click
@@ -18,6 +20,49 @@ EXIT_USER = 1  # a user mistake: diagnostics on stderr
 EXIT_UNAVAILABLE = 2  # this machine cannot do what was asked (no OpenGL context for --backend gl)
 
 _SIZE = re.compile(r"^\s*(\d+)\s*(?:[xX]\s*(\d+))?\s*$")
+
+
+class StdoutFailed(Exception):
+    """Standard output could not be written (closed, a broken pipe, a full disk)."""
+
+
+def emit(text: str, nl: bool = True) -> None:
+    """Write data (GLSL, JSON, a file list) to standard output; a closed or failing stdout raises
+    :class:`StdoutFailed`, which the command line reports in one line with exit status 1."""
+    stream = sys.stdout
+    if stream is None:
+        raise StdoutFailed("standard output is closed")
+    try:
+        stream.write(text + "\n" if nl else text)
+    except OSError as e:
+        raise StdoutFailed(e.strerror or str(e)) from None
+    except ValueError:  # the stream was closed by the program that holds it
+        raise StdoutFailed("standard output is closed") from None
+
+
+def finish_stdout() -> None:
+    """Flush standard output at the end of a command (raising :class:`StdoutFailed` as :func:`emit`)."""
+    stream = sys.stdout
+    if stream is None:
+        return
+    try:
+        stream.flush()
+    except OSError as e:
+        raise StdoutFailed(e.strerror or str(e)) from None
+    except ValueError:
+        pass
+
+
+def abandon_stdout() -> None:
+    """Point file descriptor 1 at the null device so the interpreter's own flush at exit does not
+    fail again on the stdout that just failed (the recipe of Python's ``signal`` docs for SIGPIPE)."""
+    try:
+        fd = sys.stdout.fileno() if sys.stdout is not None else 1
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, fd)
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):
+        sys.stdout = None  # type: ignore[assignment]
 
 
 def report(diags: Iterable[Diagnostic]) -> None:

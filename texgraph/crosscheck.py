@@ -27,7 +27,7 @@ import click
 import numpy as np
 
 from .backends import gl, interp
-from .commandline import EXIT_OK, diagnosing, parse_size, set_option, size_option
+from .commandline import EXIT_OK, diagnosing, emit, parse_size, set_option, size_option
 from .inputs import BAKE_CONSTANTS, MESH_INPUTS
 from .ir import Graph, Node
 from .ops.registry import get
@@ -38,6 +38,7 @@ from .types import VEC3, Type
 EXIT_FAIL = 3
 
 EPS = 2.0**-23  # float32 epsilon: a k-ulp error in a result r is at most k·EPS·|r|
+SMALLEST_NORMAL = 2.0**-126  # float32: GLSL may flush anything smaller to zero
 FLT_MIN = 2.0**-126  # the smallest normal float32: GLSL may flush results below it to zero
 SIN_COS_ABS = 2.0**-11  # Vulkan: sin/cos absolute error inside [-pi, pi]
 LOG_ABS = 2.0**-21  # GLSL/Vulkan: log absolute error inside [0.5, 2]
@@ -97,13 +98,15 @@ def _smoothstep(s: Site):
 
 def _mod(s: Site):
     # x - y·floor(x/y): the quotient is rounded to 0.5 (numpy) or 2.5 (GLSL) ulp; within 3 ulp
-    # of an integer the two floors may differ and the results by |y| (flagged).  Otherwise ½ulp
+    # of an integer the two floors may differ and the results by |y| (flagged); so may they for a
+    # quotient below float32's smallest normal, which GLSL may flush to zero (floor(-2⁻¹²⁷) is −1,
+    # floor(-0) is 0).  Otherwise ½ulp
     # on y·k (which GLSL may fuse) and on the difference, per side.
     x, y = s.args
     with np.errstate(all="ignore"):
         q = np.where(y == 0, 0.0, x / np.where(y == 0, 1.0, y))
     k = np.floor(q)
-    near = (np.abs(q - np.round(q)) <= 3 * EPS * np.abs(q)) & (q != 0)
+    near = ((np.abs(q - np.round(q)) <= 3 * EPS * np.abs(q)) | (np.abs(q) < SMALLEST_NORMAL)) & (q != 0)
     r = np.where(near, np.abs(y), EPS * (np.abs(y * k) + np.abs(s.out)))
     return r, _any_component(near, s.node.type)
 
@@ -525,7 +528,9 @@ def _inherited_flags(node: Node, args: list["_Value"], args64: list, pixels: int
     if node.op == "select_lt":
         x, y, a, b = args
         less = np.asarray(args64[0] < args64[1])
-        if less.ndim > 1:  # per component: a pixel whose components choose both sides takes both
+        # Per component (the operands' type is a vector: the last axis, for per-pixel and uniform
+        # values alike): a pixel whose components choose both sides takes both sides' flags.
+        if node.type.width > 1 and less.ndim >= 1:
             pick_a, pick_b = less.any(axis=-1), (~less).any(axis=-1)
         else:
             pick_a, pick_b = less, ~less
@@ -871,7 +876,7 @@ def _crosscheck_file(file: str, size: str, as_json: bool, heatmap_path: str | No
     if heatmap_path:
         write_heatmap(heatmap_path, report)
     if as_json:
-        click.echo(json.dumps(report.to_json(), allow_nan=False))
+        emit(json.dumps(report.to_json(), allow_nan=False))
     else:
-        click.echo(_text_report(report))
+        emit(_text_report(report))
     return EXIT_OK if report.passed else EXIT_FAIL

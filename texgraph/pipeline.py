@@ -18,6 +18,7 @@ from .lang.parse import parse_file, parse_text
 from .lang.resolve import resolve
 from .passes import cse, derive, fold, prune
 from .scene import assemble
+from .textures.texture import files as texture_files
 
 # Each pass: one module, one documented `run(graph) -> graph`.
 PASSES: list[tuple[str, Callable[[Graph], Graph]]] = [
@@ -66,6 +67,17 @@ def optimise(graph: Graph, outputs: list[str] | None = None, keep_stages: bool =
         if keep_stages:
             stages.append((name, graph.dump()))
     return Compiled(graph, stages)
+
+
+def input_files(graph: Graph, root: str | Path | None = None) -> list[str]:
+    """Every file compiling and rendering ``graph`` reads: the root source (``root``), the files
+    it imports, the images its textures load and the meshes its scene loads."""
+    files = [str(root)] if root is not None else []
+    files += graph.imports
+    files += [f for t in graph.textures.values() for f in texture_files(t.ref.path, t.texture.kind)]
+    if graph.scene is not None:
+        files += [str(o.mesh.path) for o in graph.scene.meshes]
+    return files
 
 
 def compile_file(path: str | Path, outputs: list[str] | None = None, keep_stages: bool = False,

@@ -21,7 +21,7 @@ import watchfiles
 from .commandline import report
 from .diagnostics import CompileError, Diagnostic
 from .ir import Graph
-from .textures.texture import files as texture_files
+from .pipeline import input_files
 
 WAKE_MS = 500  # the periodic wake-up, to compare the files' stamps
 
@@ -58,9 +58,7 @@ class _Session:
             named = {Path(d.span.file).resolve() for d in e.diagnostics if d.span is not None}
             self._watch(self.watched | {p for p in named if p.is_file()}, before)
             return
-        images = {Path(f) for t in graph.textures.values() for f in texture_files(t.ref.path, t.texture.kind)}
-        meshes = {Path(o.mesh.path) for o in graph.scene.meshes} if graph.scene is not None else set()
-        self._watch({self.root, *(Path(p) for p in graph.imports), *images, *meshes}, before)
+        self._watch({self.root, *(Path(p) for p in input_files(graph))}, before)
         try:
             self.render(graph)
         except CompileError as e:  # a --set that does not fit the file, an image that cannot be written
