@@ -250,12 +250,15 @@ def test_every_op_is_exercised():
     used |= {"effect", "region"}
     # dx, dy, filterwidth are lowered away (tested below); the ops that refuse are checked for
     # their diagnostic instead, and none of CASES asks for second derivatives of noise.
-    assert set(all_ops()) - used - set(REFUSING) == set(derive.LOWERED)
+    # Composites are expanded before the pass runs: their primitives are what it differentiates.
+    composites = {name for name, o in all_ops().items() if o.is_composite}
+    assert set(all_ops()) - used - set(REFUSING) - composites == set(derive.LOWERED)
 
 
 # ----------------------------------------------------------------------------- the registry
 def test_every_op_has_a_derivative_rule():
-    missing = [name for name, o in all_ops().items() if o.derivative is None and name not in derive.LOWERED]
+    missing = [name for name, o in all_ops().items()
+               if o.derivative is None and not o.is_composite and name not in derive.LOWERED]
     assert not missing, f"ops without a derivative rule (add derivative=..., see docs/derivatives.md): {missing}"
 
 
@@ -418,11 +421,11 @@ def test_constant_arguments_get_no_derivative_nodes():
     assert {n.op for n in g.nodes} <= {"param", "sin", "input", "swizzle", "mul"}
 
 
-def test_the_pass_runs_after_resolve_and_before_fold():
-    assert [name for name, _ in PASSES][:2] == ["derive", "fold"]
+def test_the_pass_runs_after_expansion_and_before_fold():
+    assert [name for name, _ in PASSES][:3] == ["expand", "derive", "fold"]
     stages = compile_text("output d: float = dx(uv.x * 2)", "s.tg", keep_stages=True).stages
-    assert [s for s, _ in stages][:3] == ["resolve", "derive", "fold"]
-    assert "dx(" in stages[0][1] and "dx(" not in stages[1][1] and "{name=uv_dx}" in stages[1][1]
+    assert [s for s, _ in stages][:4] == ["resolve", "expand", "derive", "fold"]
+    assert "dx(" in stages[1][1] and "dx(" not in stages[2][1] and "{name=uv_dx}" in stages[2][1]
 
 
 @pytest.mark.parametrize("target", ["glsl330", "glsl450", "essl300"])

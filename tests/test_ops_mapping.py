@@ -598,17 +598,19 @@ def _helpers(src: str) -> set[str]:
 
 
 def test_only_the_helpers_used_are_emitted():
-    assert _helpers("output o: vec2 = cylindrical(position)") == {"cylindrical", "atan2"}
-    assert _helpers("output o: vec2 = spherical(position)") == {"spherical", "latitude", "atan2", "length"}
+    # The composites (uv transforms, planar, cylindrical, spherical, latlong, projective) bring
+    # only the helpers of the primitives they are built from.
+    assert _helpers("output o: vec2 = cylindrical(position)") == {"atan2"}
+    assert _helpers("output o: vec2 = spherical(position)") == {"atan2", "length"}
     assert _helpers("output o: vec3 = cube_face(position)") == {"cube_face", "dominant_axis"}
     assert _helpers("output o: vec2 = box_uv(position, (0, 1, 0), plane: y)") == {"box_plane"}
     assert _helpers("output o: vec2 = box_uv(position, position)") == {"box_plane", "dominant_axis"}
     assert _helpers("output o: vec3 = reflection(position, (0, 1, 0))") == {"reflection", "normalize"}
-    assert _helpers("output o: vec2 = rotate_uv(uv, 1) + transform_uv(uv)") == {"rotate"}
+    assert _helpers("output o: vec2 = rotate_uv(uv, 1) + transform_uv(uv)") == set()
     assert _helpers("output o: vec2 = translate_uv(uv, (1, 0)) + scale_uv(uv, 2) + planar(position)") == set()
     assert _helpers("output o: float = tarini(uv.x, uv.y, 0.5)") == set()
     code = glsl.generate(compile_text("output o: vec2 = latlong(position)", "h.tg").graph, "glsl330").code
-    assert "tg_cylindrical" not in code and "tg_cube_face" not in code and "tg_latlong" in code
+    assert "tg_cube_face" not in code and "tg_atan2" in code
 
 
 def test_mapping_glsl_validates_on_every_target():

@@ -10,6 +10,7 @@ import pytest
 from texgraph.crosscheck import crosscheck
 from texgraph.glsl import library
 from texgraph.ops.registry import OpDef, all_ops, public_ops
+from texgraph.passes.derive import LOWERED
 from texgraph.pipeline import compile_text
 
 # Arguments that vary over the image, per signature type: each op runs as numpy and as GLSL.
@@ -77,11 +78,21 @@ def _reduce(op: OpDef) -> str:
 
 
 def test_every_op_is_complete():
+    """A primitive has its numpy, its GLSL and a derivative rule side by side; a composite has its
+    IR builder and nothing that would write its maths a second time."""
     for name, op in all_ops().items():
-        assert callable(op.numpy), name
-        assert callable(op.glsl) or (isinstance(op.glsl, str) and op.glsl), name
         assert op.doc.strip(), f"{name} has no documentation"
         assert op.family, name
+        if op.is_composite:
+            assert callable(op.build), name
+            assert op.numpy is None and op.glsl is None and not op.helpers, \
+                f"composite {name} has its own numpy or GLSL: they follow from its IR"
+            assert op.derivative is None, f"composite {name} has a hand-written derivative rule"
+            continue
+        assert callable(op.numpy), name
+        assert callable(op.glsl) or (isinstance(op.glsl, str) and op.glsl), name
+        # (dx, dy and filterwidth are what the derive pass lowers, innermost first)
+        assert op.derivative is not None or name in LOWERED, f"primitive {name} has no derivative rule"
         assert op.accuracy in ("exact", "arith", "transcendental", "noise"), name
         for spec in op.helpers:  # every GLSL helper an op names exists
             helper = spec.partition("@")[0]

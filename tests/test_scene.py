@@ -254,10 +254,11 @@ def test_each_light_and_object_costs_only_itself():
 
 def test_an_unused_projection_is_not_emitted():
     src = BASE + "material m = surface(albedo: #808080)\nobject o = cylinder(material: m)\n"
-    code = generate(scene(src)).code
-    assert "tg_cylindrical" not in code  # the cylinder's uv: nothing reads it
-    used = BASE + "material m = surface(albedo: (uv.x, uv.y, 0))\nobject o = cylinder(material: m)\n"
-    assert "tg_cylindrical" in generate(scene(used)).code
+    unused = scene(src)
+    assert "projection 'cylindrical'" not in names(unused)  # the cylinder's uv: nothing reads it
+    assert "tg_atan2" not in generate(unused).code
+    used = scene(BASE + "material m = surface(albedo: (uv.x, uv.y, 0))\nobject o = cylinder(material: m)\n")
+    assert "projection 'cylindrical'" in names(used) and "tg_atan2" in generate(used).code
 
 
 # ------------------------------------------------------------------------------ meshes

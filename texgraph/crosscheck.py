@@ -142,13 +142,6 @@ def _normalize(s: Site):
     return (14 + n / 2) * EPS * np.abs(s.out), None
 
 
-def _remap(s: Site):
-    # out_lo + (x-in_lo)/(in_hi-in_lo)·(out_hi-out_lo): 2.5 (numpy) + 4.5 (GLSL) ulp on the scaled
-    # term |out - out_lo|, ½ulp per side on the sum.
-    out_lo = s.args[3]
-    return EPS * (7 * np.abs(s.out - out_lo) + np.abs(s.out)), None
-
-
 def _sin_cos_gl(x: np.ndarray) -> np.ndarray:
     """GLSL sin/cos error: Vulkan's 2⁻¹¹ inside [-π, π]; outside, the spec says nothing, and we
     assume one ulp of x for the argument reduction (x·(1/2π) and its fraction, as GPUs do)."""
@@ -220,83 +213,10 @@ def _marble_extra(s: Site) -> np.ndarray:
     return 0.5 * _sin_cos_gl(np.full(s.out.shape, 2 * math.pi)) + math.pi * 4 * EPS
 
 
-def _over_extra(s: Site) -> np.ndarray:
-    return 2 * EPS * np.abs(s.out)  # the division by the result's alpha: 2.5 ulp in GLSL, ½ in numpy
-
-
 # ---- mapping ops (texgraph/ops/mapping.py; docs/mapping.md derives each bound)
-def _turned(d: np.ndarray, angle: np.ndarray, sums: np.ndarray) -> np.ndarray:
-    # A vec2 d rotated by an angle, then summed: the sin/cos errors (GLSL's and numpy's) times
-    # |dx| + |dy|; per side ½ulp on d, on the two products and on their sum, each ≤ ½ε(|dx| + |dy|).
-    extent = (np.abs(d[..., 0]) + np.abs(d[..., 1]))[..., None]
-    trig = np.asarray(_sin_cos_gl(np.asarray(angle)) + NUMPY_ULP * EPS)[..., None]
-    return extent * (trig + 3 * EPS) + sums
-
-
-def _rotate_uv(s: Site):
-    uv, angle, pivot = s.args
-    return _turned(uv - pivot, angle, EPS * np.abs(s.out)), None
-
-
-def _transform_uv(s: Site):
-    # The scale adds ½ulp of d per side; the two sums (which GLSL may regroup) ½ulp of their
-    # operands each.
-    uv, translate, rotate, scale, pivot = s.args
-    d = (uv - pivot) * scale
-    extent = (np.abs(d[..., 0]) + np.abs(d[..., 1]))[..., None]
-    sums = 2 * EPS * (np.abs(s.out) + np.abs(pivot) + np.abs(translate))
-    return _turned(d, rotate, sums) + EPS * extent, None
-
-
-def _planar(s: Site):
-    # Each component: a dot product of width 3 (as dot), then the offset added (as add).
-    p, sv, tv, offset = s.args
-    terms = np.stack(np.broadcast_arrays(np.sum(np.abs(p * sv), axis=-1), np.sum(np.abs(p * tv), axis=-1)), axis=-1)
-    dots = s.out - offset
-    return 3 * EPS * terms + EPS * (np.abs(s.out) + np.maximum(np.abs(dots), np.abs(offset))), None
-
-
-def _angle_error(a: np.ndarray, scale: float, out: np.ndarray, extra: np.ndarray | float = 0.0) -> np.ndarray:
-    # ½ + a·scale with a an atan2 (4096 ulp in GLSL, 4 in numpy) plus ``extra`` (absolute, in a);
-    # ½ulp per side on the product and on the sum.
-    return scale * ((ATAN_ULP + NUMPY_ULP) * EPS * np.abs(a) + extra) + EPS * (np.abs(a * scale) + np.abs(out))
-
-
-_INV_2PI, _INV_PI = 1 / (2 * math.pi), 1 / math.pi
-
-
-def _latitude_error(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    # b = atan2(y, r), r = |(x, z)| with length's 10 ulp (both sides): ∂b/∂r·δr ≤ ½·10ε.
-    r = np.hypot(q[..., 0], q[..., 2])
-    return _angle_error(np.arctan2(q[..., 1], r), _INV_PI, v, 5 * EPS)
-
-
-def _longitude(s: Site, q: np.ndarray, toward_z: float) -> np.ndarray:
-    return _angle_error(np.arctan2(q[..., 0], toward_z * q[..., 2]), _INV_2PI, s.out[..., 0])
-
-
-def _cylindrical(s: Site):
-    q = s.args[0] - s.args[1]
-    return np.stack(np.broadcast_arrays(_longitude(s, q, 1.0), EPS * np.abs(s.out[..., 1])), axis=-1), None
-
-
-def _spherical(s: Site):
-    q = s.args[0] - s.args[1]
-    return np.stack(np.broadcast_arrays(_longitude(s, q, 1.0), _latitude_error(q, s.out[..., 1])), axis=-1), None
-
-
-def _latlong(s: Site):
-    q = s.args[0]
-    return np.stack(np.broadcast_arrays(_longitude(s, q, -1.0), _latitude_error(q, s.out[..., 1])), axis=-1), None
-
-
 def _half_quotient(c: np.ndarray) -> np.ndarray:
     # ½(c + 1) with c a quotient: ½ + 2.5 ulp on c, ½ulp per side on c + 1, the halving exact.
     return EPS * (3 * np.abs(c) + np.abs(c + 1))
-
-
-def _projective(s: Site):
-    return _half_quotient(2 * s.out - 1), None
 
 
 def _cube_face(s: Site):
@@ -441,10 +361,9 @@ RULES: dict[str, Rule] = {
     "mix": _mix, "smoothstep": _smoothstep, "mod": _mod,
     "sqrt": _rel(5),  # ½ulp numpy, 4.5 ulp GLSL (1/inversesqrt)
     "length": _length_rule(0), "distance": _length_rule(1), "dot": _dot, "cross": _cross,
-    "normalize": _normalize, "remap": _remap,
+    "normalize": _normalize,
     "sin": _sin_cos, "cos": _sin_cos, "tan": _tan, "exp": _exp, "log": _log, "pow": _pow, "atan2": _atan2,
-    "rotate_uv": _rotate_uv, "transform_uv": _transform_uv, "planar": _planar, "cylindrical": _cylindrical,
-    "spherical": _spherical, "latlong": _latlong, "projective": _projective, "cube_face": _cube_face,
+    "cube_face": _cube_face,
     "reflection": _reflection, "triplanar_weights": _triplanar_weights,
     "sample": _sample,
 }
@@ -452,7 +371,7 @@ RULES: dict[str, Rule] = {
 # Ops that use their class's own-rounding term plus GLSL built-ins that numpy computes more
 # precisely (division, sqrt, sin/cos): the excess of those built-ins.
 EXTRAS: dict[str, Callable[[Site], np.ndarray]] = {
-    "turbulence": _turbulence_extra, "wood": _wood_extra, "marble": _marble_extra, "over": _over_extra,
+    "turbulence": _turbulence_extra, "wood": _wood_extra, "marble": _marble_extra,
 }
 
 # Built-in inputs: what GLSL's main computes them with (uv = gl_FragCoord.xy / resolution, and

@@ -1,6 +1,6 @@
 """The compiler pipeline, in order, in one place:
 
-    parse (lark → AST) → resolve (names, imports, types → IR) → [scene] → derive → fold → cse → prune
+    parse (lark → AST) → resolve (names, imports, types → IR) → [scene] → expand → derive → fold → cse → prune
 
 (the scene pass runs for a file that declares a scene: texgraph/scene/assemble.py).
 
@@ -16,12 +16,13 @@ from .diagnostics import CompileError, Diagnostic, did_you_mean
 from .ir import Graph
 from .lang.parse import parse_file, parse_text
 from .lang.resolve import resolve
-from .passes import cse, derive, fold, prune
+from .passes import cse, derive, expand, fold, prune
 from .scene import assemble
 from .textures.texture import files as texture_files
 
 # Each pass: one module, one documented `run(graph) -> graph`.
 PASSES: list[tuple[str, Callable[[Graph], Graph]]] = [
+    ("expand", expand.run),  # composite ops → the primitives their IR builders make
     ("derive", derive.run),  # dx, dy, filterwidth → IR of the derivative (first: the rest optimise it)
     ("fold", fold.run),      # constant folding
     ("cse", cse.run),        # common-subexpression elimination

@@ -174,20 +174,24 @@ vec2 tg_out_flow(vec3 tg_in_position) {
     float t37 = floor(t36);
     float t38 = tg_div(t37, t35);
     vec2 t77 = vec2(tg_p_scale);
-    vec2 t80 = (vec2(-1.0) + tg_div(t16 - vec2(0.0), t77 - vec2(0.0)) * (vec2(1.0) - vec2(-1.0)));
-    vec2 t81 = sign(tg_p_offset);
-    vec2 t82 = (t80 * t81);
-    float t83 = tg_atan2(t26, t21);
-    float t84 = (t83 * 0.1);
-    vec2 t85 = vec2(t84);
-    vec2 t86 = (t82 + t85);
-    float t87 = step(t38, 0.5);
-    float t88 = (t31 * 0.5);
-    float t89 = tan(t88);
-    float t90 = (t87 * t89);
-    vec2 t91 = vec2(t90);
-    vec2 t92 = (t86 + t91);
-    return t92;
+    vec2 t79 = (t16 - vec2(0.0));
+    vec2 t80 = (t77 - vec2(0.0));
+    vec2 t81 = tg_div(t79, t80);
+    vec2 t83 = (t81 * vec2(2.0));
+    vec2 t84 = (vec2(-1.0) + t83);
+    vec2 t85 = sign(tg_p_offset);
+    vec2 t86 = (t84 * t85);
+    float t87 = tg_atan2(t26, t21);
+    float t88 = (t87 * 0.1);
+    vec2 t89 = vec2(t88);
+    vec2 t90 = (t86 + t89);
+    float t91 = step(t38, 0.5);
+    float t92 = (t31 * 0.5);
+    float t93 = tan(t92);
+    float t94 = (t91 * t93);
+    vec2 t95 = vec2(t94);
+    vec2 t96 = (t90 + t95);
+    return t96;
 }
 
 uniform vec2 tg_resolution;

@@ -111,10 +111,6 @@ float tg_marble(vec3 p, int octaves) {
 
 float tg_cell_noise(vec3 p) { return float(tg_pcg3d(tg_lattice(floor(p))).x >> 8u) * (1.0 / 16777216.0); }
 
-vec3 tg_overlay(vec3 b, vec3 t) {
-    return mix(1.0 - 2.0 * (1.0 - b) * (1.0 - t), 2.0 * b * t, lessThan(b, vec3(0.5)));
-}
-
 // |cos(2 pi (d - floor d))|, d = sqrt(y^2 + z^2) + a turb(p)
 float tg_wood(vec3 p, float a, int octaves) {
     float d = sqrt(p.y * p.y + p.z * p.z) + a * tg_turbulence_perlin(p, octaves, 1.0, false);
@@ -165,17 +161,27 @@ vec3 tg_out_albedo(vec3 tg_in_position) {
     float t26 = tg_perlin(t6);
     float t27 = tg_cell_noise(t6);
     vec3 t28 = vec3(t25, t26, t27);
-    vec3 t30 = (t24 * (1.0 - 0.3) + (tg_overlay(t24, t28)) * 0.3);
-    return t30;
+    vec3 t32 = (t24 * t28);
+    vec3 t33 = (vec3(2.0) * t32);
+    vec3 t34 = (vec3(1.0) - t24);
+    vec3 t35 = (vec3(1.0) - t28);
+    vec3 t36 = (t34 * t35);
+    vec3 t37 = (vec3(2.0) * t36);
+    vec3 t38 = (vec3(1.0) - t37);
+    vec3 t40 = mix(t38, t33, lessThan(t24, vec3(0.5)));
+    vec3 t42 = (t24 * vec3(0.7));
+    vec3 t44 = (t40 * vec3(0.3));
+    vec3 t45 = (t42 + t44);
+    return t45;
 }
 
 float tg_out_rings(vec3 tg_in_position) {
     vec3 t5 = vec3(tg_p_scale);
     vec3 t6 = (tg_in_position * t5);
-    float t31 = tg_wood(t6, 0.3, 2);
-    float t32 = tg_checker(t6);
-    float t33 = (t31 * t32);
-    float t35 = tg_gradient(t6, vec3(1.0, 1.0, 0.0));
-    float t36 = (t33 + t35);
-    return t36;
+    float t46 = tg_wood(t6, 0.3, 2);
+    float t47 = tg_checker(t6);
+    float t48 = (t46 * t47);
+    float t50 = tg_gradient(t6, vec3(1.0, 1.0, 0.0));
+    float t51 = (t48 + t50);
+    return t51;
 }

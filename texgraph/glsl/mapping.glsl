@@ -1,31 +1,3 @@
-//! helper rotate
-// v rotated counter-clockwise by a radians.
-vec2 tg_rotate(vec2 v, float a) {
-    float c = cos(a), s = sin(a);
-    return vec2(c * v.x - s * v.y, s * v.x + c * v.y);
-}
-//! helper cylindrical needs atan2:float
-vec2 tg_cylindrical(vec3 q) { return vec2(0.5 + tg_atan2(q.x, q.z) * 0.15915494, q.y); }
-//! helper latitude needs atan2:float length:vec2
-// 1/2 + atan2(y, |(x, z)|)/pi: accurate at the poles, where asin and acos are not.
-float tg_latitude(vec3 q) { return 0.5 + tg_atan2(q.y, tg_length(q.xz)) * 0.31830987; }
-//! helper spherical needs atan2:float latitude
-vec2 tg_spherical(vec3 q) { return vec2(0.5 + tg_atan2(q.x, q.z) * 0.15915494, tg_latitude(q)); }
-//! helper latlong needs atan2:float latitude
-vec2 tg_latlong(vec3 d) { return vec2(0.5 + tg_atan2(d.x, -d.z) * 0.15915494, tg_latitude(d)); }
-//! helper projective
-// Where |q.z| 2^24 < max(|q.x|, |q.y|) the quotient is limited to 2^24 (q.z raised, sign kept).
-vec2 tg_projective(vec3 q) {
-    float mx = max(abs(q.x), abs(q.y));
-    vec2 c;
-    if (abs(q.z) * 16777216.0 >= mx) {
-        if (q.z == 0.0) return vec2(0.5);
-        c = q.xy / q.z;
-    } else {
-        c = q.xy / mx * (q.z < 0.0 ? -16777216.0 : 16777216.0);
-    }
-    return 0.5 * (c + 1.0);
-}
 //! helper dominant_axis
 // The axis of v's largest |component|; ties go to z over y over x (llvmpipe's and D3D10's cube rule).
 int tg_dominant_axis(vec3 v) {

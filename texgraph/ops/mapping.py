@@ -1,8 +1,10 @@
 """Texture-coordinate mappings and projections: uv transforms, planar, cylindrical, spherical,
 projective, cube-map, reflection, lat-long and box ("triplanar") mappings, and Tarini's seam choice.
 
-Every op is a pure function of points and directions, written as the same float operations in
-the same order in both backends (the GLSL lives in ``glsl/mapping.glsl``, or inline).  The space a
+Every op is a pure function of points and directions.  Most are composites, written once as IR
+(texgraph/passes/expand.py), so both backends run the same float operations in the same order by
+construction; the cube-face, reflection, box and triplanar ops are still primitives with their
+GLSL in ``glsl/mapping.glsl``.  The space a
 point or direction lives in (object, world, eye) is the caller's: it is whatever vector is passed.
 Conventions, shared by the family (docs/mapping.md has the formulas and the reasons):
 
@@ -13,10 +15,9 @@ Conventions, shared by the family (docs/mapping.md has the formulas and the reas
   weights), z wins over y and y over x: the rule of Mesa's llvmpipe and of Direct3D 10, which the
   tests check against real cube-map lookups on llvmpipe.
 
-Each op's derivative rule sits beside it.  Most differentiate the op's formula written out as IR
-(``d.derive``), so they inherit the math family's finite rules at the origin; on a seam the
-derivative is the one-sided slope, continuous across the jump, so a texture footprint computed
-from it stays small there.
+A composite's derivative is that of its IR, so it inherits the math family's finite rules at the
+origin; a primitive's rule sits beside it.  On a seam the derivative is the one-sided slope,
+continuous across the jump, so a texture footprint computed from it stays small there.
 """
 from __future__ import annotations
 
@@ -24,11 +25,13 @@ import math
 
 import numpy as np
 
-from ..types import FLOAT, VEC2, VEC3
-from .math import _atan2, _normalize
-from .registry import op
+from ..ir import Node, NodeBuilder
+from ..types import BOOL, FLOAT, VEC2, VEC3
+from .math import _normalize
+from .registry import composite, op
 
 F = "mapping"
+PROJECTION = "projection"  # the effect class compile --explain reports for these ops
 INV_2PI = 1 / (2 * math.pi)
 INV_PI = 1 / math.pi
 # projective: the largest |q_x/q_z| it gives (a power of two, so scaling by it is exact).
@@ -44,19 +47,6 @@ def _vec(*components) -> np.ndarray:
 
 def _dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
-
-
-def _angle(ev, y, x) -> np.ndarray:
-    """texgraph's atan2 (the math family's), kept in the evaluation's precision."""
-    return ev.f(_atan2(ev, y, x))
-
-
-def _hypot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """√(a² + b²) as the length helper computes it: m·|(a, b)/m| with m = max(|a|, |b|)."""
-    m = np.maximum(np.abs(a), np.abs(b))
-    safe = np.where(m == 0, 1, m)
-    wa, wb = a / safe, b / safe
-    return np.where(m == 0, 0, m * np.sqrt(wa * wa + wb * wb))
 
 
 def dominant_axis(v: np.ndarray) -> np.ndarray:
@@ -89,39 +79,40 @@ def _latitude_ir(d, q: int) -> int:
 
 
 # ================================================================ texture-coordinate transforms
-op("translate_uv", "translate_uv(uv: vec2, offset: vec2) -> vec2",
-   """Moves texture coordinates: `uv + offset`.
+def _translate_uv(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    uv, offset = args
+    return b.add(uv, offset)
+
+
+composite("translate_uv", "translate_uv(uv: vec2, offset: vec2) -> vec2",
+          """Moves texture coordinates: `uv + offset`.
 
 The coordinates move, so the image appears moved by −offset; in a repeating texture an offset of
 a whole number changes nothing.""",
-   numpy=lambda ev, uv, offset: uv + offset, glsl="({uv} + {offset})", family=F,
-   derivative=lambda d, node, dargs: d.add(*dargs))
+          build=_translate_uv, family=F)
 
 
-def _scale_uv(ev, uv, scale, pivot):
-    return (uv - pivot) * scale + pivot
+def _scale_uv(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    uv, scale, pivot = args
+    return b.add(b.mul(b.sub(uv, pivot), scale), pivot)
 
 
-op("scale_uv", "scale_uv(uv: vec2, scale: vec2, pivot: vec2 = (0.5, 0.5)) -> vec2",
-   """Scales texture coordinates about a pivot: `(uv − pivot)·scale + pivot`, per component.
+composite("scale_uv", "scale_uv(uv: vec2, scale: vec2, pivot: vec2 = (0.5, 0.5)) -> vec2",
+          """Scales texture coordinates about a pivot: `(uv − pivot)·scale + pivot`, per component.
 
 The coordinates are scaled, so `scale: 2` repeats the image twice as often (it appears half as
 large); to show it s times larger, scale by 1/s. A scalar scale is used for both axes. The default
 pivot is the centre of the unit square, which stays where it is.""",
-   numpy=_scale_uv, glsl="(({uv} - {pivot}) * {scale} + {pivot})", family=F,
-   derivative=lambda d, node, dargs: d.derive(
-       d.add(d.mul(d.sub(node.args[0], node.args[2]), node.args[1]), node.args[2])))
+          build=_scale_uv, family=F)
 
 
-def _turn(v: np.ndarray, angle) -> np.ndarray:
-    """The vec2s v rotated counter-clockwise by ``angle`` radians."""
-    c, s = np.cos(angle), np.sin(angle)
-    x, y = v[..., 0], v[..., 1]
-    return _vec(c * x - s * y, s * x + c * y)
+def _rotate_uv(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    uv, angle, pivot = args
+    return b.add(_turn_ir(b, b.sub(uv, pivot), angle), pivot)
 
 
-op("rotate_uv", "rotate_uv(uv: vec2, angle: float, pivot: vec2 = (0.5, 0.5)) -> vec2",
-   """Rotates texture coordinates counter-clockwise by `angle` radians about a pivot.
+composite("rotate_uv", "rotate_uv(uv: vec2, angle: float, pivot: vec2 = (0.5, 0.5)) -> vec2",
+          """Rotates texture coordinates counter-clockwise by `angle` radians about a pivot.
 
 `R(angle)·(uv − pivot) + pivot` with `R(a) = [[cos a, −sin a], [sin a, cos a]]` (u to the right,
 v up). The coordinates turn, so the image appears turned the other way (clockwise). The default
@@ -129,65 +120,48 @@ pivot is the centre of the unit square.
 
 Accuracy: GLSL's sin and cos are allowed an absolute error of 2⁻¹¹ (Vulkan), which moves the
 result by up to 2⁻¹¹·(|Δu| + |Δv|) from the pivot; llvmpipe is far closer.""",
-   numpy=lambda ev, uv, angle, pivot: _turn(uv - pivot, angle) + pivot,
-   glsl="(tg_rotate({uv} - {pivot}, {angle}) + {pivot})", helpers=("rotate",), family=F,
-   accuracy="transcendental",
-   derivative=lambda d, node, dargs: d.derive(
-       d.add(_turn_ir(d, d.sub(node.args[0], node.args[2]), node.args[1]), node.args[2])))
+          build=_rotate_uv, family=F)
 
 
-def _transform_uv(ev, uv, translate, rotate, scale, pivot):
-    return _turn((uv - pivot) * scale, rotate) + pivot + translate
+def _transform_uv(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    uv, translate, rotate, scale, pivot = args
+    turned = _turn_ir(b, b.mul(b.sub(uv, pivot), scale), rotate)
+    return b.add(b.add(turned, pivot), translate)
 
 
-def _transform_uv_d(d, node, dargs):
-    uv, translate, rotate, scale, pivot = node.args
-    turned = _turn_ir(d, d.mul(d.sub(uv, pivot), scale), rotate)
-    return d.derive(d.add(d.add(turned, pivot), translate))
-
-
-op("transform_uv",
-   "transform_uv(uv: vec2, translate: vec2 = (0, 0), rotate: float = 0.0, scale: vec2 = (1, 1), "
-   "pivot: vec2 = (0.5, 0.5)) -> vec2",
-   """Scales, then rotates, then translates texture coordinates; scale and rotation are about `pivot`.
+composite("transform_uv",
+          "transform_uv(uv: vec2, translate: vec2 = (0, 0), rotate: float = 0.0, scale: vec2 = (1, 1), "
+          "pivot: vec2 = (0.5, 0.5)) -> vec2",
+          """Scales, then rotates, then translates texture coordinates; scale and rotation are about `pivot`.
 
 `R(rotate)·((uv − pivot)·scale) + pivot + translate`: the same as
 `translate_uv(rotate_uv(scale_uv(uv, scale, pivot), rotate, pivot), translate)`, computed in one
 step (one rounding fewer). `rotate` is in radians, counter-clockwise; as with the separate ops,
 the coordinates are transformed, so the image appears scaled by 1/scale, turned clockwise and
 moved by −translate.""",
-   numpy=_transform_uv,
-   glsl="(tg_rotate(({uv} - {pivot}) * {scale}, {rotate}) + {pivot} + {translate})", helpers=("rotate",),
-   family=F, accuracy="transcendental",
-   derivative=_transform_uv_d)
+          build=_transform_uv, family=F)
 
 
 # ================================================================ planar, cylindrical, spherical
-def _planar(ev, p, s, t, offset):
-    return _vec(_dot3(p, s), _dot3(p, t)) + offset
+def _planar(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    p, s, t, offset = args
+    return b.add(b.op("construct", (b.dot(p, s), b.dot(p, t)), VEC2), offset)
 
 
-op("planar", "planar(p: P, s: vec3 = (1, 0, 0), t: vec3 = (0, 1, 0), offset: vec2 = (0, 0)) -> vec2",
-   """Planar (linear) mapping: `(u, v) = (p·s, p·t) + offset`.
+composite("planar", "planar(p: P, s: vec3 = (1, 0, 0), t: vec3 = (0, 1, 0), offset: vec2 = (0, 0)) -> vec2",
+          """Planar (linear) mapping: `(u, v) = (p·s, p·t) + offset`.
 
-The seed's `(u, v) = T·p` for any pair of direction vectors `s` and `t` (rows of T): with the
-defaults, the xy plane seen from +z, u along x and v along y. Their lengths set the repeat rate
+The linear mapping `(u, v) = T·p` for any pair of direction vectors `s` and `t` (rows of T): with
+the defaults, the xy plane seen from +z, u along x and v along y. Their lengths set the repeat rate
 (`s: (4, 0, 0)` repeats four times per unit). Which space p is in (object, world, eye) is
 whatever point is passed.""",
-   numpy=_planar, glsl="(vec2(dot({p}, {s}), dot({p}, {t})) + {offset})", family=F,
-   derivative=lambda d, node, dargs: d.derive(d.add(d.op("construct", (
-       d.dot(node.args[0], node.args[1]), d.dot(node.args[0], node.args[2])), VEC2), node.args[3])))
+          build=_planar, family=F, effect=PROJECTION)
 
 
-def _cylindrical(ev, p, center):
-    q = p - center
-    return _vec(0.5 + _angle(ev, q[..., 0], q[..., 2]) * ev.dtype(INV_2PI), q[..., 1])
-
-
-def _cylindrical_d(d, node, dargs):
-    q = d.sub(*node.args)
-    u = _angle_ir(d, d.swizzle(q, 0), d.swizzle(q, 2), INV_2PI)
-    return d.derive(d.op("construct", (u, d.swizzle(q, 1)), VEC2))
+def _cylindrical(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    q = b.sub(*args)
+    u = _angle_ir(b, b.swizzle(q, 0), b.swizzle(q, 2), INV_2PI)
+    return b.op("construct", (u, b.swizzle(q, 1)), VEC2)
 
 
 _SEAM = """The seam (u jumping from 1 to 0) is the half-plane x = 0, z < 0 behind the axis; on it
@@ -196,37 +170,25 @@ u = ½, from atan2(0, 0) = 0. The derivative of u is atan2's, continuous across 
 texture footprint computed from it stays small there (see `tarini` for footprints measured
 between pixels)."""
 
-op("cylindrical", "cylindrical(p: P, center: vec3 = (0, 0, 0)) -> vec2",
-   f"""Cylindrical mapping around the y axis through `center`: `u = ½ + atan2(x, z)/2π`, `v = y`.
+composite("cylindrical", "cylindrical(p: P, center: vec3 = (0, 0, 0)) -> vec2",
+          f"""Cylindrical mapping around the y axis through `center`: `u = ½ + atan2(x, z)/2π`, `v = y`.
 
-With q = p − center, the seed's `u = ½ + atan(x/z)/2π` with the full-range atan2: u = ½ facing
+With q = p − center, the classic `u = ½ + atan(x/z)/2π` with the full-range atan2: u = ½ facing
 +z, ¾ at +x, ¼ at −x, so seen from outside u grows to the right; v is the height along the axis,
 unscaled (the cylinder's unit is one repeat per unit of height; `scale_uv` changes it).
 
 {_SEAM}""",
-   numpy=_cylindrical, glsl="tg_cylindrical({p} - {center})", helpers=("cylindrical",), family=F,
-   accuracy="transcendental",
-   derivative=_cylindrical_d)
+          build=_cylindrical, family=F, effect=PROJECTION)
 
 
-def _latitude(ev, q) -> np.ndarray:
-    """½ + atan2(y, √(x² + z²))/π."""
-    return 0.5 + _angle(ev, q[..., 1], _hypot(q[..., 0], q[..., 2])) * ev.dtype(INV_PI)
+def _spherical(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    q = b.sub(*args)
+    u = _angle_ir(b, b.swizzle(q, 0), b.swizzle(q, 2), INV_2PI)
+    return b.op("construct", (u, _latitude_ir(b, q)), VEC2)
 
 
-def _spherical(ev, p, center):
-    q = p - center
-    return _vec(0.5 + _angle(ev, q[..., 0], q[..., 2]) * ev.dtype(INV_2PI), _latitude(ev, q))
-
-
-def _spherical_d(d, node, dargs):
-    q = d.sub(*node.args)
-    u = _angle_ir(d, d.swizzle(q, 0), d.swizzle(q, 2), INV_2PI)
-    return d.derive(d.op("construct", (u, _latitude_ir(d, q)), VEC2))
-
-
-_LATITUDE = """v is the latitude as `½ + atan2(y, √(x² + z²))/π` (the seed's `1 − φ/π` with φ the angle
-from the +y pole): v = 1 at +y, 0 at −y, ½ on the equator. It is computed with atan2 rather than
+_LATITUDE = """v is the latitude as `½ + atan2(y, √(x² + z²))/π` (the polar form's `1 − φ/π` with φ the
+angle from the +y pole): v = 1 at +y, 0 at −y, ½ on the equator. It is computed with atan2 rather than
 as `asin(y/|p|)` or `acos(y/|p|)`: those are ill-conditioned near the poles (their slope is
 infinite at ±1, so one rounding of y/|p| moves v by about √ε ≈ 3·10⁻⁴ there) and need a
 division by |p|; atan2 of the unnormalised point is accurate everywhere and needs no
@@ -234,8 +196,8 @@ normalisation. √(x² + z²) is computed scaled by its larger term, so it neith
 underflows. At a pole (x = z = 0) v is exactly 1 or 0 and u = ½; at the zero vector
 (u, v) = (½, ½)."""
 
-op("spherical", "spherical(p: P, center: vec3 = (0, 0, 0)) -> vec2",
-   f"""Spherical (longitude, latitude) mapping about `center`, y up: the seed's θ, φ mapping.
+composite("spherical", "spherical(p: P, center: vec3 = (0, 0, 0)) -> vec2",
+          f"""Spherical (longitude, latitude) mapping about `center`, y up: the θ, φ mapping.
 
 With q = p − center: `u = ½ + atan2(x, z)/2π` (the longitude, as `cylindrical`'s u: ½ facing +z,
 growing to the right seen from outside) and `v = ½ + atan2(y, √(x² + z²))/π`. The result depends
@@ -244,23 +206,17 @@ only on the direction of q, not its length.
 {_LATITUDE}
 
 {_SEAM}""",
-   numpy=_spherical, glsl="tg_spherical({p} - {center})", helpers=("spherical",), family=F,
-   accuracy="transcendental",
-   derivative=_spherical_d)
+          build=_spherical, family=F, effect=PROJECTION)
 
 
-def _latlong(ev, dir):
-    return _vec(0.5 + _angle(ev, dir[..., 0], -dir[..., 2]) * ev.dtype(INV_2PI), _latitude(ev, dir))
+def _latlong(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    (q,) = args
+    u = _angle_ir(b, b.swizzle(q, 0), b.neg(b.swizzle(q, 2)), INV_2PI)
+    return b.op("construct", (u, _latitude_ir(b, q)), VEC2)
 
 
-def _latlong_d(d, node, dargs):
-    (q,) = node.args
-    u = _angle_ir(d, d.swizzle(q, 0), d.neg(d.swizzle(q, 2)), INV_2PI)
-    return d.derive(d.op("construct", (u, _latitude_ir(d, q)), VEC2))
-
-
-op("latlong", "latlong(dir: vec3) -> vec2",
-   f"""Lat-long (equirectangular) environment-map coordinates of a direction, y up.
+composite("latlong", "latlong(dir: vec3) -> vec2",
+          f"""Lat-long (equirectangular) environment-map coordinates of a direction, y up.
 
 `u = ½ + atan2(x, −z)/2π`, `v = ½ + atan2(y, √(x² + z²))/π`: the image's centre (u = ½) is the
 −z direction, the one a camera with the default orientation looks along, and u grows towards +x,
@@ -272,41 +228,31 @@ matters, not the length.
 
 The seam is behind: the half-plane x = 0, z > 0, where u = 1 (just past it, at x < 0, u is just
 above 0). The derivative of u is continuous across it.""",
-   numpy=_latlong, glsl="tg_latlong({dir})", helpers=("latlong",), family=F, accuracy="transcendental",
-   derivative=_latlong_d)
+          build=_latlong, family=F, effect=PROJECTION)
 
 
 # ================================================================ projective
-def _projective(ev, q):
-    x, y, z = q[..., 0], q[..., 1], q[..., 2]
-    mx = np.maximum(np.abs(x), np.abs(y))
-    inside = np.abs(z) * ev.dtype(PROJECTIVE_LIMIT) >= mx  # |q_xy/q_z| ≤ 2²⁴ there
-    zero = inside & (z == 0)  # then q = 0
-    xy = _vec(x, y)
-    divided = xy / np.where(inside & ~zero, z, 1)[..., None]
-    limited = xy / np.where(mx == 0, 1, mx)[..., None] * np.where(z < 0, -PROJECTIVE_LIMIT, PROJECTIVE_LIMIT)[..., None]
-    c = np.where(inside[..., None], divided, limited)
-    return np.where(zero[..., None], 0.5, 0.5 * (c + 1))
+def _projective(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    """Near q_z = 0 the quotient is limited (see the docs); texgraph's division (x / 0 = 0) makes
+    a zero q give (½, ½)."""
+    (q,) = args
+    a = b.op("abs", (q,), VEC3)
+    mx = b.op("max", (b.swizzle(a, 0), b.swizzle(a, 1)), FLOAT)
+    xy, z = b.swizzle(q, 0, 1), b.swizzle(q, 2)
+    sign = b.op("select_lt", (z, _k(b, 0.0), _k(b, -PROJECTIVE_LIMIT), _k(b, PROJECTIVE_LIMIT)), FLOAT)
+    limited = b.mul(b.div(xy, mx), sign)
+    inside = b.op("lt", (b.mul(b.swizzle(a, 2), _k(b, PROJECTIVE_LIMIT)), mx), BOOL)
+    c = b.op("select", (inside, limited, b.div(xy, z)), VEC2)
+    return b.add(b.mul(_k(b, 0.5), c), _k(b, 0.5))
 
 
-def _projective_d(d, node, dargs):
-    (q,) = node.args
-    a = d.op("abs", (q,), VEC3)
-    mx = d.op("max", (d.swizzle(a, 0), d.swizzle(a, 1)), FLOAT)
-    xy, z = d.swizzle(q, 0, 1), d.swizzle(q, 2)
-    sign = d.select_lt(z, _k(d, 0.0), _k(d, -PROJECTIVE_LIMIT), _k(d, PROJECTIVE_LIMIT))
-    limited = d.mul(d.div(xy, mx), sign)
-    c = d.select_lt(d.mul(d.swizzle(a, 2), _k(d, PROJECTIVE_LIMIT)), mx, limited, d.div(xy, z))
-    return d.derive(d.add(d.mul(_k(d, 0.5), c), _k(d, 0.5)))
+composite("projective", "projective(q: vec3) -> vec2",
+          """Projective mapping: `(u, v) = ½(q_x/q_z + 1, q_y/q_z + 1)`, a slide projector's texture coordinates.
 
-
-op("projective", "projective(q: vec3) -> vec2",
-   """Projective mapping: `(u, v) = ½(q_x/q_z + 1, q_y/q_z + 1)`, a slide projector's texture coordinates.
-
-`q` is the point in the projector's space, looking along +z (in front: q_z > 0). The seed's
-`(u, v) = (q_x/q_z, q_y/q_z)` maps the frustum of 45° half-angle onto [−1, 1]², and the max-axis
-normalisation `½(u_c/m_a + 1)` with `m_a = q_z` onto [0, 1]²: scale q's x and y to change the
-field of view. Behind the projector (q_z < 0) the image appears again, mirrored through the
+`q` is the point in the projector's space, looking along +z (in front: q_z > 0). The perspective
+divide `(u, v) = (q_x/q_z, q_y/q_z)` maps the frustum of 45° half-angle onto [−1, 1]², and the
+max-axis normalisation `½(u_c/m_a + 1)` with `m_a = q_z` onto [0, 1]²: scale q's x and y to change
+the field of view. Behind the projector (q_z < 0) the image appears again, mirrored through the
 centre, as in any projective texturing; mask it with `q.z > 0` where that matters.
 
 As q_z → 0 (points on the projector's own plane) the quotient grows without bound. It is kept
@@ -315,8 +261,7 @@ with q_z's sign (+0 and −0 count as positive), which is q_z raised to 2⁻²�
 |q_x/q_z| ≤ 2²⁴, continuously, without an underflow for tiny q. That changes only points within
 about 6·10⁻⁸ rad of that plane, where a float32 coordinate has no fractional digits left anyway.
 A zero q gives (½, ½).""",
-   numpy=_projective, glsl="tg_projective({q})", helpers=("projective",), family=F,
-   derivative=_projective_d)
+          build=_projective, family=F, effect=PROJECTION)
 
 
 # ================================================================ cube maps
@@ -377,7 +322,7 @@ over y and y over x (z when |z| ≥ max(|x|, |y|), else y when |y| ≥ |x|, else
 Mesa's llvmpipe and of Direct3D 10; the face's sign is the major component's (a tie between +x
 and −x is not possible). At a tie the two faces' coordinates meet, at s or t of 0 or 1. The zero
 vector, a three-way tie, gives +Z at its centre: (½, ½, 4).""",
-   numpy=_cube_face, glsl="tg_cube_face({dir})", helpers=("cube_face",), family=F,
+   numpy=_cube_face, glsl="tg_cube_face({dir})", helpers=("cube_face",), family=F, effect=PROJECTION,
    derivative=_cube_face_d)
 
 
@@ -402,7 +347,7 @@ not GLSL's `reflect(I, N)`, which takes the incident direction I = −v:
 `reflection(v, n) = reflect(−v, n)`. `n` is normalised first (the stable form), so it need not
 have unit length; r has v's length. At grazing incidence (v ⟂ n) r = −v; a zero normal gives
 r = −v too (no surface to mirror in).""",
-   numpy=_reflection, glsl="tg_reflection({v}, {n})", helpers=("reflection",), family=F,
+   numpy=_reflection, glsl="tg_reflection({v}, {n})", helpers=("reflection",), family=F, effect=PROJECTION,
    derivative=_reflection_d)
 
 
@@ -447,7 +392,7 @@ planes share equally. The weights depend only on n's direction. A zero normal gi
 Sample a texture on each plane with `box_uv(p, n, plane: x)` (and y, z) and sum the three
 results times these weights.""",
    numpy=_triplanar_weights, glsl="tg_triplanar_weights({n}, {blend})", helpers=("triplanar_weights",),
-   family=F,
+   family=F, effect=PROJECTION,
    derivative=_triplanar_weights_d)
 
 
@@ -478,7 +423,7 @@ reads unmirrored seen from outside (looking along −n), v up on the side faces:
 n's largest |component| with ties going to z over y over x (as `cube_face`), a hard choice. With
 `plane: x`, `y` or `z` the plane is fixed and n's sign on that axis picks the side (+0 and −0
 count as +): the three uv's that `triplanar_weights` blends. One unit of p is one repeat.""",
-   numpy=_box_uv, glsl=_box_uv_glsl, helpers=("box_plane",), family=F, accuracy="exact",
+   numpy=_box_uv, glsl=_box_uv_glsl, helpers=("box_plane",), family=F, effect=PROJECTION, accuracy="exact",
    derivative=lambda d, node, dargs: None if dargs[0] is None else d.op(
        "box_uv", (dargs[0], node.args[1]), VEC2, plane=node.attr("plane")))
 
@@ -503,5 +448,5 @@ without vertex seams", JGT 2012). On a tie the plain `fract(u)` is taken.
 texgraph's own derivatives (`dx`, `dy`, `filterwidth`) are analytic: they do not see the jump,
 so the footprint of `spherical(p).x` is already small along the seam and needs no fix. This op
 is for footprints measured between pixels. Its derivative is u's.""",
-   numpy=_tarini, glsl="({w0} <= {w1} ? fract({u}) : fract({u} + 0.5) - 0.5)", family=F, accuracy="exact",
+   numpy=_tarini, glsl="({w0} <= {w1} ? fract({u}) : fract({u} + 0.5) - 0.5)", family=F, effect=PROJECTION, accuracy="exact",
    derivative=lambda d, node, dargs: dargs[0])

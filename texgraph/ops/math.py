@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..ir import Node, NodeBuilder
 from ..types import FLOAT
-from .registry import PIECEWISE_CONSTANT, op
+from .registry import PIECEWISE_CONSTANT, composite, op
 
 F = "math"
 # The smallest normal float32 (GLSL: 1.17549435e-38); log clamps its argument here.  Exactly
@@ -331,26 +332,13 @@ op("normalize", "normalize(v: V) -> V",
    derivative=_normalize_d)
 
 
-def _remap(ev, x, in_lo, in_hi, out_lo, out_hi):
-    span = in_hi - in_lo
-    zero = span == 0
-    return out_lo + np.where(zero, 0, (x - in_lo) / np.where(zero, 1, span)) * (out_hi - out_lo)
+def _remap(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    x, in_lo, in_hi, out_lo, out_hi = args
+    return b.add(out_lo, b.mul(b.div(b.sub(x, in_lo), b.sub(in_hi, in_lo)), b.sub(out_hi, out_lo)))
 
 
-def _remap_d(d, node, dargs):
-    """With w = (x − in_lo)/(in_hi − in_lo) (0 for an empty range, whose derivative is then 0 too):
-    d out_lo + dw·(out_hi − out_lo) + w·(d out_hi − d out_lo)."""
-    (x, in_lo, in_hi, out_lo, out_hi), (dx, din_lo, din_hi, dout_lo, dout_hi) = node.args, dargs
-    span = d.sub(in_hi, in_lo)
-    w = d.div(d.sub(x, in_lo), span)
-    dw = d.div(d.sub(d.sub(dx, din_lo), d.mul(w, d.sub(din_hi, din_lo))), span)
-    return d.add(d.add(dout_lo, d.mul(dw, d.sub(out_hi, out_lo))), d.mul(w, d.sub(dout_hi, dout_lo)))
-
-
-op("remap", "remap(x: T, in_lo: T = 0.0, in_hi: T = 1.0, out_lo: T = 0.0, out_hi: T = 1.0) -> T",
-   """Maps `[in_lo, in_hi]` linearly onto `[out_lo, out_hi]`:
+composite("remap", "remap(x: T, in_lo: T = 0.0, in_hi: T = 1.0, out_lo: T = 0.0, out_hi: T = 1.0) -> T",
+          """Maps `[in_lo, in_hi]` linearly onto `[out_lo, out_hi]`:
 `out_lo + (x − in_lo)/(in_hi − in_lo)·(out_hi − out_lo)`, not clamped. An empty input range maps
-everything to `out_lo`.""",
-   numpy=_remap, glsl="({out_lo} + tg_div({x} - {in_lo}, {in_hi} - {in_lo}) * ({out_hi} - {out_lo}))",
-   helpers=("div",), family=F,
-   derivative=_remap_d)
+everything to `out_lo` (texgraph's division: x / 0 = 0).""",
+          build=_remap, family=F)

@@ -93,13 +93,19 @@ class OpParam:
 
 @dataclass
 class OpDef:
-    """One op: what the resolver, both backends, the docs and the tests need to know about it."""
+    """One op: what the resolver, both backends, the docs and the tests need to know about it.
+
+    A *primitive* has ``numpy``, ``glsl`` and ``derivative``: each backend implements it, and the
+    derive pass applies its rule.  A *composite* has ``build`` only: a function that writes the
+    op as IR from other ops (see :func:`composite`); the expand pass replaces each of its nodes by
+    what ``build`` makes, so its numpy, GLSL and derivative follow from those ops and are never
+    written again."""
 
     name: str
     signature: str
     doc: str
-    numpy: Callable[..., Any]
-    glsl: str | Callable[..., str]
+    numpy: Callable[..., Any] | None
+    glsl: str | Callable[..., str] | None
     family: str
     helpers: tuple[str, ...] = ()
     hidden: bool = False
@@ -112,11 +118,22 @@ class OpDef:
     # derivatives of its arguments, builds the IR of the node's derivative (the derive pass;
     # the contract is in the module docstring).  None: no rule, an error where one is needed.
     derivative: Callable[..., Any] | None = None
+    # A composite's IR builder, called as ``build(b, node, args) -> id``: ``b`` a
+    # :class:`texgraph.ir.NodeBuilder` over the graph being expanded, ``node`` the composite's
+    # node (its type and attributes), ``args`` the ids of its arguments there.
+    build: Callable[..., int] | None = None
+    # The effect class that ``compile --explain`` reports for a node of this op ("projection"),
+    # kept through expansion as an ``effect`` marker around the composite's result.
+    effect: str | None = None
     params: list[OpParam] = field(default_factory=list)
     result: str = ""
 
     def __post_init__(self) -> None:
         self.params, self.result = parse_signature(self.name, self.signature)
+
+    @property
+    def is_composite(self) -> bool:
+        return self.build is not None
 
     @property
     def value_params(self) -> list[OpParam]:
@@ -208,6 +225,17 @@ def op(name: str, signature: str, doc: str, *, numpy: Callable[..., Any], glsl: 
     d = OpDef(name, signature, doc, numpy, glsl, family, **kw)
     REGISTRY[name] = d
     return d
+
+
+def composite(name: str, signature: str, doc: str, *, build: Callable[..., int], family: str,
+              **kw: Any) -> OpDef:
+    """Declare a composite op: ``build(b, node, args)`` writes it as IR from other ops (primitives
+    or composites) and returns the id of its result, of ``node.type``.  It has no numpy, GLSL or
+    derivative of its own: those of the ops it builds apply (texgraph/passes/expand.py)."""
+    for own in ("numpy", "glsl", "derivative", "helpers"):
+        if own in kw:
+            raise ValueError(f"composite {name}: '{own}' follows from its IR and is not given")
+    return op(name, signature, doc, numpy=None, glsl=None, family=family, build=build, **kw)
 
 
 def get(name: str) -> OpDef:

@@ -17,7 +17,7 @@ def _effect_d(d, node, dargs):
 op("effect", "effect(x: A) -> A",
    "The value `x`, marked as the result of one effect of a scene (a light, an intersection, the "
    "tangent frame...): what `texgraph compile --explain` reports. Evaluates to `x`.",
-   numpy=lambda ev, x, *, name: x, glsl=lambda g, node, args: args["x"], family=F, hidden=True,
+   numpy=lambda ev, x, *, name, by=None: x, glsl=lambda g, node, args: args["x"], family=F, hidden=True,
    accuracy="exact", derivative=_effect_d)
 
 

@@ -8,10 +8,8 @@ from dataclasses import dataclass
 from ..diagnostics import Span
 from ..inputs import MESH_INPUTS, SEEDS
 from ..ir import Graph, Node
+from ..ops.registry import get
 
-# Ops that are texture-coordinate projections (texgraph/ops/mapping.py).
-PROJECTIONS = ("planar", "cylindrical", "spherical", "latlong", "projective", "cube_face", "reflection",
-               "triplanar_weights", "box_uv", "tarini")
 
 
 @dataclass(frozen=True)
@@ -33,7 +31,8 @@ def _one(effects: list[Effect], seen: set, name: str, node: Node) -> None:
     key = (name, node.span)
     if key not in seen:
         seen.add(key)
-        effects.append(Effect(name, node.op, node.span))
+        # An effect marker that a composite's expansion made names that composite ('by').
+        effects.append(Effect(name, node.attr("by") or node.op, node.span))
 
 
 def analyse(graph: Graph) -> list[Effect]:
@@ -58,8 +57,8 @@ def analyse(graph: Graph) -> list[Effect]:
             if int(n.attr("aniso")) > 1:
                 _one(effects, seen, f"anisotropic filtering of texture '{tex}' (up to {n.attr('aniso')} taps)", n)
             _one(effects, seen, f"texture '{tex}' ({n.attr('filter')})", n)
-        elif n.op in PROJECTIONS:
-            _one(effects, seen, f"projection '{n.op}'", n)
+        elif (kind := get(n.op).effect) is not None:  # an op's own effect class (a projection)
+            _one(effects, seen, f"{kind} '{n.op}'", n)
     seeds = [n for n in nodes if n.op == "input" and n.attr("name") in SEEDS]
     if seeds:
         # Who asked for the derivative pass's nodes: each texture lookup's footprint and the
