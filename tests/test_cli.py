@@ -134,7 +134,7 @@ def test_check_reports_every_file(tmp_path, bad_file):
 
 
 @pytest.mark.parametrize("content, message", [
-    (None, "cannot read '{}': No such file or directory"),
+    (None, "cannot read '{}': the file does not exist"),
     (b"", "{}:1:1: error: the file declares no output"),
     (b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\xff\xfe", "{}:1:1: error: file is not UTF-8 text"),
     (b"output o: float = 1\x00\n", "{}:1:20: error: file contains a NUL byte; is it a binary file?"),

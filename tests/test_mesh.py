@@ -127,10 +127,11 @@ def test_size_cap(monkeypatch):
         parse_obj(TRI + "v 1 1 0\nf 1 2 3\nf 1 2 3 4\n")  # the quad makes triangles 2 and 3
     assert e.value.line == 6 and "more than 2 triangles" in str(e.value)
     path = ROOT / "examples" / "models" / "crate.obj"
-    monkeypatch.setattr(meshes, "MAX_BYTES", 100)
+    monkeypatch.setenv("TEXGRAPH_MAX_INPUT_BYTES", "100")  # the input limit, checked before reading
     with pytest.raises(MeshError) as e:
         load_obj(str(path))
-    assert e.value.line is None and "larger than" in str(e.value)
+    assert e.value.line is None and "over the limit of 100 bytes" in str(e.value)
+    monkeypatch.delenv("TEXGRAPH_MAX_INPUT_BYTES")
     monkeypatch.setattr(meshes, "MAX_VERTICES", 3)
     with pytest.raises(MeshError) as e:
         parse_obj(TRI + "v 1 1 0\n")
@@ -140,10 +141,10 @@ def test_size_cap(monkeypatch):
 def test_missing_file_and_cache(tmp_path):
     with pytest.raises(MeshError) as e:
         load_obj(str(tmp_path / "nope.obj"))
-    assert e.value.line is None and "cannot read the file" in str(e.value)
+    assert e.value.line is None and "the file does not exist" in str(e.value)
     with pytest.raises(MeshError) as e:
         load_obj(str(tmp_path))  # a directory
-    assert e.value.line is None and "cannot read the file" in str(e.value)
+    assert e.value.line is None and "it is a directory, not a regular file" in str(e.value)
     path = tmp_path / "t.obj"
     path.write_text(TRI + "f 1 2 3\n")
     first = load_obj(str(path))

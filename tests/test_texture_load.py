@@ -211,7 +211,7 @@ def truncated_png(tmp_path: Path) -> Path:
 
 @pytest.mark.parametrize("make, message", [
     (lambda d: d / "missing.png", "texture file '.*missing.png' does not exist"),
-    (lambda d: d, "is not a file"),
+    (lambda d: d, "it is a directory, not a regular file"),
     (lambda d: (d / "junk.png").write_bytes(b"not an image") and d / "junk.png", "cannot read texture"),
     (truncated_png, "the file is damaged or truncated"),
     (lambda d: write(d / "five.exr", np.zeros((2, 2, 5), np.float32), "float"), "has 5 channels"),

@@ -17,7 +17,7 @@ from .backends.glsl import TARGETS, generate
 from .commandline import (EXIT_OK, EXIT_USER, StdoutFailed, abandon_stdout, diagnosing, emit, finish_stdout,
                           parse_size, report, set_option, size_option)
 from .diagnostics import CompileError, Diagnostic, render_json
-from .fmt import expand, format_bytes, format_file
+from .fmt import expand, format_bytes, format_file, read_stdin
 from .io import color, images
 from .scene import render as scene_render
 from .io.atomic import OutputError, check_outputs, install_signal_cleanup, write_text
@@ -397,7 +397,7 @@ def fmt_command(files: tuple[str, ...], check: bool) -> int:
     for f in expand(list(files)):
         try:
             if f == "-":
-                data = sys.stdin.buffer.read()
+                data = read_stdin()
                 new = format_bytes(data, "<stdin>")
             else:
                 data, new = format_file(f)

@@ -19,7 +19,8 @@ EXIT_OK = 0
 EXIT_USER = 1  # a user mistake: diagnostics on stderr
 EXIT_UNAVAILABLE = 2  # this machine cannot do what was asked (no OpenGL context for --backend gl)
 
-_SIZE = re.compile(r"^\s*(\d+)\s*(?:[xX]\s*(\d+))?\s*$")
+# ASCII digits only ('\d' and int() would take '٣' or '８' too).
+_SIZE = re.compile(r"^\s*([0-9]+)\s*(?:[xX]\s*([0-9]+))?\s*$", re.ASCII)
 
 
 class StdoutFailed(Exception):
@@ -76,8 +77,10 @@ def parse_size(text: str) -> tuple[int, int]:
     m = _SIZE.match(text)
     if not m:
         raise CompileError(Diagnostic(f"--size '{text}' is not WxH", None, hint="write e.g. --size 512x256"))
-    w = int(m.group(1))
-    h = int(m.group(2)) if m.group(2) is not None else w
+    digits = (m.group(1), m.group(2) if m.group(2) is not None else m.group(1))
+    if any(len(d.lstrip("0")) > 6 for d in digits):  # far out of range (and int() refuses > 4300 digits)
+        raise CompileError(Diagnostic(f"--size '{text[:40]}' is outside 1..{MAX_SIZE} pixels per side", None))
+    w, h = int(digits[0]), int(digits[1])
     if not (1 <= w <= MAX_SIZE and 1 <= h <= MAX_SIZE):
         raise CompileError(Diagnostic(f"--size {w}x{h} is outside 1..{MAX_SIZE} pixels per side", None))
     return w, h

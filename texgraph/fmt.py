@@ -21,14 +21,16 @@ from __future__ import annotations
 
 import dataclasses
 import re
+import sys
 from bisect import bisect_right
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from .diagnostics import SOURCES, CompileError, Diagnostic, Span
+from .diagnostics import SOURCES, CompileError, Diagnostic, Span, normalise_newlines
+from .io.inputs import InputError, read_stream
 from .lang import ast
-from .lang.parse import decode_source, parse_text, recursion_headroom
+from .lang.parse import decode_source, parse_text, read_source, recursion_headroom
 from .layout import BREAK_PARENT, HARD, LINE, SOFT, Choice, Doc, Group, IfBreak, Indent, LineSuffix, render
 
 WIDTH = 100
@@ -448,6 +450,7 @@ def _shape(node):
 def format_text(text: str, file: str = "<input>", width: int = WIDTH) -> str:
     """The canonical layout of ``text`` (lines broken to fit ``width`` columns where they can);
     raises :class:`CompileError` if it does not parse."""
+    text = normalise_newlines(text)  # a lone '\r' ends a line, as the parser reads it
     module = parse_text(text, file)
     with recursion_headroom():  # the printer walks the tree recursively, as deep as it may nest
         out = render(_Printer(text, module).module_doc(), width)
@@ -483,11 +486,16 @@ def format_bytes(data: bytes, name: str) -> str:
     return format_text(decode_source(name, data), name)
 
 
+def read_stdin() -> bytes:
+    """Standard input's bytes (``fmt -``), up to the input limit (:mod:`texgraph.io.inputs`)."""
+    try:
+        return read_stream(sys.stdin.buffer)
+    except InputError as e:
+        raise CompileError(Diagnostic(f"cannot read '<stdin>': {e.message}", None, hint=e.hint)) from None
+
+
 def format_file(path: str | Path) -> tuple[bytes, str]:
     """A file's bytes and its canonical text; unreadable or invalid files raise CompileError."""
     name = str(path)
-    try:
-        data = Path(path).read_bytes()
-    except OSError as e:
-        raise CompileError(Diagnostic(f"cannot read '{name}': {e.strerror or e}", None)) from None
+    data = read_source(path, name)
     return data, format_bytes(data, name)

@@ -102,5 +102,20 @@ def build(graph: Graph, program: GlslProgram, standalone: bool = False) -> dict[
 
 
 def dumps(manifest: dict[str, Any]) -> str:
-    """The manifest as JSON text (stable key order and formatting: same input, same bytes)."""
-    return json.dumps(manifest, indent=2, ensure_ascii=False) + "\n"
+    """The manifest as JSON text (stable key order and formatting: same input, same bytes).
+    Characters that do not print (from file names: C1 controls, bidi overrides) are written as
+    JSON's ``\\uXXXX`` escapes, which read back as the same strings; json.dumps itself escapes
+    those below U+0020, and writes only printable characters and line breaks outside strings."""
+    text = json.dumps(manifest, indent=2, ensure_ascii=False) + "\n"
+    if text.replace("\n", "").isprintable():
+        return text
+    return "".join(c if c.isprintable() or c == "\n" else _json_escape(c) for c in text)
+
+
+def _json_escape(c: str) -> str:
+    """``c`` as JSON escapes (a surrogate pair above U+FFFF)."""
+    n = ord(c)
+    if n < 0x10000:
+        return f"\\u{n:04x}"
+    n -= 0x10000
+    return f"\\u{0xD800 + (n >> 10):04x}\\u{0xDC00 + (n & 0x3FF):04x}"

@@ -16,6 +16,7 @@ twice, the last value wins.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from typing import Iterable, Sequence
 
@@ -24,6 +25,10 @@ from .io.color import decode_hex
 from .ir import Graph, ParamInfo
 
 INT_RANGE = (-(2**31), 2**31 - 1)
+# Numbers and hex colours as the command line accepts them: ASCII only.
+_INT = re.compile(r"[+-]?[0-9]+", re.ASCII)
+_FLOAT = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?", re.ASCII)
+_HEX_DIGITS = re.compile(r"#[0-9a-fA-F]+", re.ASCII)
 
 
 @dataclass(frozen=True)
@@ -58,11 +63,16 @@ def _declared_note(p: ParamInfo) -> tuple[str, object]:
 
 
 def _number(text: str, whole: bool) -> float | int:
-    """One component; ValueError with a readable reason."""
-    try:
-        value = int(text) if whole else float(text)
-    except ValueError:
-        raise ValueError(f"'{text}' is not {'a whole number' if whole else 'a number'}") from None
+    """One component; ValueError with a readable reason.  Only ASCII digits, as in the language:
+    int() and float() would also take '٣', '８' or '1_000'."""
+    if not whole and text.lstrip("+-").lower() in ("nan", "inf", "infinity"):
+        raise ValueError(f"{text} is not a finite float")
+    if not (_INT if whole else _FLOAT).fullmatch(text):
+        shown = text if len(text) <= 40 else text[:40] + "..."
+        raise ValueError(f"'{shown}' is not {'a whole number' if whole else 'a number'}")
+    if whole and len(text.lstrip("+-0")) > 10:  # int() refuses more than 4300 digits
+        raise ValueError(f"{text[:40]}... does not fit in 32 bits")
+    value = int(text) if whole else float(text)
     if whole and not INT_RANGE[0] <= value <= INT_RANGE[1]:
         raise ValueError(f"{text} does not fit in 32 bits")
     if not whole and (not math.isfinite(value) or abs(value) > 3.4028234e38):
@@ -80,7 +90,9 @@ def _components(p: ParamInfo, text: str) -> tuple:
     if text.startswith("#"):
         if not t.is_color:
             raise ValueError(f"a hex colour is a color or rgba, and '{p.name}' is {t}")
-        value = decode_hex(text)  # ValueError when malformed
+        if not _HEX_DIGITS.fullmatch(text):
+            raise ValueError(f"malformed colour '{text}': hex digits are 0-9 and a-f")
+        value = decode_hex(text)  # ValueError for a wrong number of digits
         if len(value) == 3 and t.width == 4:
             value = value + (1.0,)
         if len(value) != t.width:

@@ -12,7 +12,8 @@ from pathlib import Path
 from lark import Lark, Token, Transformer, Tree, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken, VisitError
 
-from ..diagnostics import SOURCES, CompileError, Diagnostic, Span
+from ..diagnostics import SOURCES, CompileError, Diagnostic, Span, normalise_newlines
+from ..io.inputs import InputError, read_file
 from . import ast
 
 MAX_ERRORS = 20
@@ -460,12 +461,13 @@ def decode_source(file: str, data: bytes) -> str:
         prefix = data[: e.start].decode("utf-8", errors="replace")
         line, col = _line_col(prefix, len(prefix))
         raise CompileError(Diagnostic("file is not UTF-8 text", Span(file, line, col, line, col + 1),
-                                      hint="texgraph sources are plain UTF-8 text files")) from None
+                                      hint="texgraph sources are plain UTF-8 text files",
+                                      quote=False)) from None  # its bytes are not echoed
     text = text.removeprefix("\ufeff")
     if "\x00" in text:
         line, col = _line_col(text, text.index("\x00"))
         raise CompileError(Diagnostic("file contains a NUL byte; is it a binary file?",
-                                      Span(file, line, col, line, col + 1)))
+                                      Span(file, line, col, line, col + 1), quote=False))
     return text
 
 
@@ -479,7 +481,9 @@ def parse_text(text: str, file: str = "<input>") -> ast.Module:
 
 def parse_partial(text: str, file: str = "<input>") -> tuple[ast.Module, list[Diagnostic]]:
     """Parse what parses: a module of the well-formed declarations, and the syntax errors of the
-    others (an editor analyses text while it is being typed)."""
+    others (an editor analyses text while it is being typed).  A lone '\\r' ends a line, as in
+    editors (:func:`~texgraph.diagnostics.normalise_newlines`)."""
+    text = normalise_newlines(text)
     SOURCES.add(file, text)
     diags: list[Diagnostic] = []
     work = text
@@ -542,10 +546,16 @@ def _check_nesting(file: str, tree: Tree) -> None:
 
 
 def parse_file(path: str | Path, display_name: str | None = None) -> ast.Module:
-    """Read and parse a file; unreadable files become diagnostics."""
+    """Read and parse a file (a regular file within the input limit, :mod:`texgraph.io.inputs`);
+    unreadable files become diagnostics."""
     name = display_name or str(path)
+    return parse_text(decode_source(name, read_source(path, name)), name)
+
+
+def read_source(path: str | Path, name: str, span: Span | None = None) -> bytes:
+    """The bytes of source file ``path`` (shown as ``name``), or a diagnostic at ``span`` saying
+    why it cannot be read (not a regular file, too large, missing)."""
     try:
-        data = Path(path).read_bytes()
-    except OSError as e:
-        raise CompileError(Diagnostic(f"cannot read '{name}': {e.strerror or e}", None)) from None
-    return parse_text(decode_source(name, data), name)
+        return read_file(path)
+    except InputError as e:
+        raise CompileError(Diagnostic(f"cannot read '{name}': {e.message}", span, hint=e.hint)) from None

@@ -15,6 +15,7 @@ from pathlib import Path
 from ..diagnostics import CompileError, Diagnostic, Span, did_you_mean
 from ..inputs import INPUTS
 from ..io.color import decode_hex
+from ..io.inputs import InputError, read_file
 from .. import textures
 from ..ir import Graph, ParamInfo, TextureInfo, TextureRef
 from ..ops.image import COMPOSITES, COORD_WIDTH, Composite, wrap_modes
@@ -23,7 +24,7 @@ from ..ops.registry import get as get_op  # operators lower to internal (hidden)
 from ..passes.fold import constant_value
 from ..types import BOOL, BY_NAME, COLOR, FLOAT, INT, RGBA, VEC3, Type, can_convert, float_type, join, same_shape
 from . import ast
-from .parse import keywords, parse_file, recursion_headroom
+from .parse import decode_source, keywords, parse_text, recursion_headroom
 
 CONSTANTS = {"pi": math.pi, "tau": 2 * math.pi}
 # Settings of a texture declaration that are defaults of 'sample'.
@@ -37,8 +38,15 @@ CONSTRUCTORS = {"float", "vec2", "vec3", "vec4", "color", "rgba"}
 MAX_NAME = 64
 
 
-class _Poisoned(Exception):
-    """A name whose definition already failed: its users fail quietly (no cascade of errors)."""
+class _Poisoned(CompileError):
+    """A name whose definition already failed: its users fail quietly (no cascade of errors).
+
+    A CompileError without diagnostics, so that code outside the resolver that catches
+    CompileError around its calls into it (scene declarations, composites) lets it go quietly too,
+    instead of it escaping as an internal exception."""
+
+    def __init__(self) -> None:
+        super().__init__([])
 
 
 @dataclass
@@ -136,18 +144,22 @@ class Resolver:
                 self.diags.append(Diagnostic(f"import cycle: {chain}", d.name_span))
                 continue
             if target not in self.modules:
-                if not target.is_file():
-                    self.diags.append(Diagnostic(f"cannot find imported file '{d.path}'", d.name_span,
-                                                 hint=f"imports are relative to {base}"))
+                try:
+                    data = read_file(target)  # a regular file within the input limit, read once
+                except InputError as e:
+                    self.diags.append(Diagnostic(f"cannot find imported file '{d.path}'" if e.missing else
+                                                 f"cannot import '{d.path}': {e.message}", d.name_span,
+                                                 hint=f"imports are relative to {base}" if e.missing else e.hint))
                     continue
                 try:
-                    sub = parse_file(target, _display(target))
+                    shown = _display(target)
+                    sub = parse_text(decode_source(shown, data), shown)
                 except CompileError as e:
                     for diag in e.diagnostics:
                         diag.notes.append(("imported here", d.name_span))
                     self.diags.extend(e.diagnostics)
                     # Calls to the fns it declares would only repeat its syntax errors.
-                    text = target.read_text(encoding="utf-8", errors="replace")
+                    text = data.decode("utf-8", errors="replace")
                     self.unparsed_fns.update(re.findall(r"\bfn\s+([A-Za-z_]\w*)", text))
                     continue
                 sub_fns = self._load_imports(sub, stack + [target])

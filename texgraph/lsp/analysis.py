@@ -13,7 +13,7 @@ import re
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
-from ..diagnostics import SOURCES, CompileError, Diagnostic, Span
+from ..diagnostics import SOURCES, CompileError, Diagnostic, Span, normalise_newlines
 from ..inputs import INPUTS
 from ..scene import declare as scene_ctors
 from ..lang import ast
@@ -92,7 +92,7 @@ class Document:
     def __init__(self, text: str, file: str):
         self.text = text
         self.file = file
-        self.lines = text.split("\n")
+        self.lines = normalise_newlines(text).split("\n")  # as the compiler counts lines
         self.module, syntax = parse_partial(text, file)
         self.resolver = Resolver()
         self.diagnostics = [self._place(d) for d in self._check(syntax)]
@@ -251,7 +251,7 @@ class Document:
     def source(self, span: Span) -> str:
         """The source text of ``span`` (in this document or in a file the resolver read)."""
         text = self.text if span.file == self.file else SOURCES.texts.get(span.file, "")
-        lines = text.split("\n")
+        lines = normalise_newlines(text).split("\n")
         if span.line == span.end_line:
             return lines[span.line - 1][span.col - 1:span.end_col - 1] if span.line <= len(lines) else ""
         part = lines[span.line - 1:span.end_line]

@@ -1,7 +1,7 @@
 """Positions between the compiler and LSP.
 
-The compiler (lark) counts lines from 1, splitting at '\\n' only, and columns from 1 in characters;
-LSP counts both from 0, and columns in the code units of the negotiated encoding (UTF-16 unless
+The compiler (lark) counts lines from 1, ending them at '\\n', '\\r\\n' or a lone '\\r' as LSP
+does, and columns from 1 in characters; LSP counts both from 0, and columns in the code units of the negotiated encoding (UTF-16 unless
 the client offers another), so a character outside the Basic Multilingual Plane is two columns.
 """
 from __future__ import annotations
@@ -10,14 +10,14 @@ from typing import Callable
 
 from lsprotocol import types as lsp
 
-from ..diagnostics import Span
+from ..diagnostics import Span, normalise_newlines
 
 
 class Positions:
     """Conversions for one text; ``units(s)`` is the length of ``s`` in the client's code units."""
 
     def __init__(self, text: str, units: Callable[[str], int]):
-        self.lines = text.split("\n")
+        self.lines = normalise_newlines(text).split("\n")  # lines as the compiler counts them
         self.units = units
 
     def to_lsp(self, line: int, col: int) -> lsp.Position:

@@ -19,8 +19,9 @@ from functools import lru_cache
 
 import numpy as np
 
+from ..io import inputs
+
 MAX_TRIANGLES = 2_000_000
-MAX_BYTES = 1 << 30  # refused before reading: MAX_TRIANGLES of text take about 200 MB
 MAX_VERTICES = 6_000_000  # of each kind (v, vt, vn)
 # Corners whose cross product is this small relative to the edge lengths are collinear.
 COLLINEAR = 1e-12
@@ -117,24 +118,26 @@ def _degenerate(p: np.ndarray) -> np.ndarray:
 
 
 def load_obj(path: str) -> Mesh:
-    """The mesh in the OBJ file at ``path`` (cached by path, modification time and size).
-    Raises :class:`MeshError` with the offending line for anything it cannot use."""
+    """The mesh in the OBJ file at ``path`` (cached by path, modification time and size).  Only a
+    regular file within the input limit is read (:mod:`texgraph.io.inputs`, checked before
+    reading).  Raises :class:`MeshError` with the offending line for anything it cannot use."""
     try:
-        st = os.stat(path)
-    except OSError as e:
-        raise MeshError(f"cannot read the file ({e.strerror})") from None
-    if st.st_size > MAX_BYTES:
-        raise MeshError(f"the file is larger than {MAX_BYTES / 2**20:g} MiB")
+        st = inputs.check_file(path)
+    except inputs.InputError as e:
+        raise MeshError(_input_message(e)) from None
     return _load_cached(os.path.abspath(path), st.st_mtime_ns, st.st_size)
+
+
+def _input_message(e: inputs.InputError) -> str:
+    return f"{e.message}; {e.hint}" if e.hint else e.message
 
 
 @lru_cache(maxsize=32)
 def _load_cached(path: str, mtime_ns: int, size: int) -> Mesh:
     try:
-        with open(path, "rb") as f:
-            text = f.read().decode("utf-8", errors="replace")
-    except OSError as e:
-        raise MeshError(f"cannot read the file ({e.strerror})") from None
+        text = inputs.read_file(path).decode("utf-8", errors="replace")
+    except inputs.InputError as e:
+        raise MeshError(_input_message(e)) from None
     return parse_obj(text, path)
 
 

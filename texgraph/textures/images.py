@@ -40,14 +40,18 @@ Every failure raises :class:`~texgraph.textures.errors.TextureError`.
 """
 from __future__ import annotations
 
+import os
+import sys
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 import OpenImageIO as oiio
 
 from ..diagnostics import did_you_mean
-from ..io import color
+from ..io import color, inputs
 from .errors import TextureError
 
 MAX_SIDE = 16384
@@ -145,11 +149,18 @@ def _check_header(path: str, specs: list[oiio.ImageSpec]) -> None:
 
 def _read(path: str, all_subimages: bool) -> tuple[list[oiio.ImageSpec], np.ndarray]:
     """Every wanted subimage's spec, then their pixels as ``(slices, h, w, c)`` float32, rows top down."""
-    p = Path(path)
-    if not p.exists():
-        raise TextureError(f"texture file '{path}' does not exist")
-    if not p.is_file():
-        raise TextureError(f"texture '{path}' is not a file")
+    try:  # a regular file within the image limit, before OpenImageIO opens it
+        inputs.check_file(path, limit=inputs.image_limit(), var=inputs.IMAGE_LIMIT_VAR)
+    except inputs.InputError as e:
+        if e.missing:
+            raise TextureError(f"texture file '{path}' does not exist") from None
+        raise TextureError(f"cannot read texture '{path}': {e.message}", hint=e.hint) from None
+    with _c_stderr_silenced():  # libpng prints its own 'libpng error:' line; OIIO's error says it too
+        return _read_checked(path, all_subimages)
+
+
+def _read_checked(path: str, all_subimages: bool) -> tuple[list[oiio.ImageSpec], np.ndarray]:
+    """:func:`_read` after its checks: OpenImageIO opens and decodes the file."""
     config = oiio.ImageSpec()
     config.attribute("oiio:UnassociatedAlpha", 1)  # keep straight alpha straight
     inp = oiio.ImageInput.open(path, config)
@@ -170,6 +181,29 @@ def _read(path: str, all_subimages: bool) -> tuple[list[oiio.ImageSpec], np.ndar
         return specs, np.stack(slices)
     finally:
         inp.close()
+
+
+@contextmanager
+def _c_stderr_silenced() -> Iterator[None]:
+    """Point file descriptor 2 at the null device while OpenImageIO reads: the C libraries under it
+    (libpng) print their errors straight to it, before the located diagnostic that says the same.
+    Python's own ``sys.stderr`` is flushed first, so nothing of ours is lost."""
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError, AttributeError):  # no stderr to protect
+        yield
+        return
+    try:
+        null = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(null, 2)
+        finally:
+            os.close(null)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
 
 
 def _finite(px: np.ndarray, inf_value: float) -> tuple[np.ndarray, int]:
@@ -198,6 +232,10 @@ def read_image(path: str | Path, *, all_subimages: bool = False, colorspace: str
     path = str(path)
     specs, px = _read(path, all_subimages)
     spec = specs[0]
+    if px.shape[-1] == 2 and spec.alpha_channel == 1:
+        # Grey + alpha (PNG, TIFF): the grey is the colour of every channel, so it reads as
+        # (Y, Y, Y, A) like an RGBA image: '.rgb' is the grey, '.a' the alpha.
+        px = px[..., [0, 0, 0, 1]]
     pixel_type = str(spec.format)
     space = source_colorspace(path, spec.get_string_attribute("oiio:ColorSpace"), pixel_type, data,
                               colorspace)
