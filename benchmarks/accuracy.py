@@ -9,7 +9,7 @@ pixel covers hundreds of texels along v and tens along u, so the footprint is la
 anisotropic.
 
 Each setting is rendered on the interpreter (``textures.sample``, float32) and on GL (the explicit
-GLSL path, and the GL sampler for the hardware rows: ``textures.gl.upload``/``apply_sampler`` with
+GLSL path, and the GL sampler for the hardware rows: ``backends.gltextures.upload``/``apply_sampler`` with
 the ``tg_tex_hw_2d`` helper).  The GL frame computes the mapping and its derivatives in the
 fragment shader, as a compiled graph would, so a GL frame is one draw plus ``glFinish``.
 
@@ -34,7 +34,7 @@ from texgraph.backends import gl as gl_backend
 from texgraph.backends.gl import VERTEX
 from texgraph.io import color
 from texgraph.textures import Sampler, Texture, glsl, load, sample
-from texgraph.textures import gl as texgl
+from texgraph.backends import gltextures as texgl
 
 SIZE = 256
 K = 4.0          # texture repeats across the near edge of the plane (≈ 1 texel per pixel there)
@@ -363,7 +363,7 @@ box footprint, so they converge to the reference where their footprint model is 
 `textures.sample` in float32 with the frame's coordinates and derivatives (CPU time, median of
 {cpu_runs}); on GL, one draw of a fragment shader that computes the mapping and its derivatives
 and samples through the explicit GLSL helper (`tg_tex_sample_2d`) or, for the GL sampler rows,
-`textureGrad` with `textures.gl.apply_sampler`'s state (`tg_tex_hw_2d`), plus `glFinish` (wall
+`textureGrad` with `backends.gltextures.apply_sampler`'s state (`tg_tex_hw_2d`), plus `glFinish` (wall
 time, median of {gl_runs}, after a warm-up draw that compiles the shader). Ratios divide by the
 `nearest` row of the same run. The hardware sampler has no interpreter path (the language does
 not reach it either), so those rows have GL numbers only.

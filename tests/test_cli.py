@@ -229,7 +229,7 @@ def test_dump_ir_goes_to_stderr_after_each_stage(graph_file):
     from texgraph.pipeline import PASSES
 
     assert heads == [f"---- IR after {s} ----" for s in ["resolve"] + [name for name, _ in PASSES]]
-    assert [name for name, _ in PASSES] == ["derive", "fold", "cse", "prune"]
+    assert [name for name, _ in PASSES] == ["expand", "derive", "fold", "cse", "prune"]
     assert "output height = %" in r.stderr
 
 

@@ -258,7 +258,7 @@ def test_llvmpipes_level_of_detail_is_within_the_bound(gl_context):
     # log2 on [1, 2): off by at most ½·max(log2 m − (m − 1)) = ½(1 − 1/ln 2 − log2 ln 2) = 0.04304
     # (at m = 1/ln 2), always low.  LOD_ERROR adds 2^-8 for GPUs' 8 fractional LOD bits.
     from texgraph.textures import Sampler, Texture
-    from texgraph.textures import gl as texgl
+    from texgraph.backends import gltextures as texgl
 
     n = 64
     tex = Texture.with_levels("2d", tuple(np.full((1, n >> k, n >> k, 1), float(k), np.float32) for k in range(7)))

@@ -12,6 +12,8 @@ import pytest
 
 from sampling import U, sample, validate_glsl
 from texgraph.backends import glsl
+from texgraph.lang.parse import parse_text
+from texgraph.lang.resolve import resolve
 from texgraph.pipeline import compile_text
 
 
@@ -42,7 +44,7 @@ def test_over_a_colour_bottom_is_opaque(gl_context):
     s = sample("over(rgba(q.x, 0, 0, q.y), color(0, 1, 0))", [(1.0, 0.25, 0.0), (0.5, 0.5, 0.0)],
                out_type="rgba")
     _check(s, [(0.25, 0.75, 0, 1), (0.25, 0.5, 0, 1)], 6 * U)
-    g = compile_text("output o: rgba = over(rgba(uv, 0, 0.5), color(uv, 0))", "o.tg").graph
+    g = resolve(parse_text("output o: rgba = over(rgba(uv, 0, 0.5), color(uv, 0))", "o.tg"))  # before expansion
     node = next(n for n in g.nodes if n.op == "over")
     bottom = g.nodes[node.args[1]]  # the colour, promoted in the IR: construct(colour, 1.0)
     assert str(bottom.type) == "rgba" and bottom.op == "construct"
@@ -89,9 +91,10 @@ def _helpers(src: str) -> set[str]:
 
 
 def test_only_the_helpers_a_layer_needs_are_emitted():
-    assert _helpers("output o: rgba = over(rgba(uv, 0, 0.5), #336699)") == {"over"}
+    # Composites: only the helpers of their primitives (over divides by the result's alpha).
+    assert _helpers("output o: rgba = over(rgba(uv, 0, 0.5), #336699)") == {"div"}
     assert _helpers("output o: color = blend(color(uv, 0), #336699, mode: screen)") == set()
-    assert _helpers("output o: color = blend(color(uv, 0), #336699, mode: overlay)") == {"overlay"}
+    assert _helpers("output o: color = blend(color(uv, 0), #336699, mode: overlay)") == set()
 
 
 def test_layer_glsl_validates_on_every_target():

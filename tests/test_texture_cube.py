@@ -14,11 +14,11 @@ import pytest
 from texgraph.backends import gl, glsl, interp
 from texgraph.crosscheck import crosscheck
 from texgraph.diagnostics import CompileError
-from texgraph.ops.mapping import cube_face_coords
+from texgraph.textures.faces import cube_face_coords
 from texgraph.pipeline import compile_text
 from texgraph.textures import FILTERS, MIPS, Sampler, Texture, load, sample
 from texgraph.textures import cube, texture
-from texgraph.textures import gl as texgl
+from texgraph.backends import gltextures as texgl
 
 from sampling import validate_glsl
 

@@ -16,7 +16,7 @@ import pytest
 from texgraph.backends.gl import VERTEX
 from texgraph.io import color
 from texgraph.textures import FILTERS, MIPS, WRAPS, Sampler, Texture, load, sample
-from texgraph.textures import gl as texgl
+from texgraph.backends import gltextures as texgl
 from texgraph.textures import glsl as texglsl
 from texgraph.textures.sampling import filter_level, finite_derivative, reduce
 from texgraph.textures.texture import KINDS as ALL_KINDS

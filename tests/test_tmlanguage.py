@@ -19,7 +19,7 @@ from texgraph.fmt import format_text
 from texgraph.inputs import INPUTS
 from texgraph.lang.parse import grammar_text
 from texgraph.lang.resolve import CONSTANTS
-from texgraph.ops.image import COMPOSITES
+from texgraph.lang.layers import LAYER_CALLS
 from texgraph.ops.registry import public_ops
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -149,7 +149,7 @@ def test_every_keyword_and_symbol_is_highlighted(highlight):
 
 
 def test_op_names_are_support_functions_when_called(highlight):
-    ops = sorted([*public_ops(), *COMPOSITES])
+    ops = sorted([*public_ops(), *LAYER_CALLS])
     assert {"mix", "sin", "fbm", "decal", "detail"} <= set(ops)
     line = " ".join(f"{op}(x)" for op in ops)
     scopes = highlight(line)

@@ -29,10 +29,14 @@ import numpy as np
 from .backends import gl, interp
 from .commandline import EXIT_OK, diagnosing, emit, parse_size, set_option, size_option
 from .inputs import BAKE_CONSTANTS, MESH_INPUTS
+from .io import images
 from .ir import Graph, Node
+from .ops.image import COORD_WIDTH, sampler as node_sampler
 from .ops.registry import get
 from .params import overrides, parse_assignments
 from .pipeline import compile_file
+from .scene import render as scene_render
+from .textures import cube, hardware
 from .types import VEC3, Type
 
 EXIT_FAIL = 3
@@ -268,9 +272,6 @@ CUBE_WINDOW = 16 * EPS  # relative: the squared footprints' rounding (quotient, 
 
 
 def _sample_cube(s: Site, tex) -> tuple[np.ndarray, np.ndarray]:
-    from .ops.image import sampler as node_sampler
-    from .textures import cube
-
     node = s.node
     smp = node_sampler(node)
     texels = np.concatenate([lv.reshape(-1) for lv in _levels_read(tex, node)])
@@ -313,9 +314,6 @@ def _levels_read(tex, node) -> tuple:
 def _sample_hardware(s: Site, tex) -> np.ndarray:
     """What a hardware sample (the GL sampler, ``hardware: true``) may differ from the definition
     by, per pixel and channel: :func:`texgraph.textures.hardware.disagreement`."""
-    from .ops.image import COORD_WIDTH, sampler as node_sampler
-    from .textures import hardware
-
     n = COORD_WIDTH[tex.kind]
     c = np.asarray(s.args[0], dtype=np.float64)
     coords = [c] if n == 1 else [c[..., i] for i in range(n)]
@@ -716,8 +714,6 @@ def crosscheck(graph: Graph, width: int, height: int, params: dict[str, tuple] |
     ``params`` are validated overrides (see :func:`texgraph.params.overrides`).  A scene's mesh
     pass runs once, on the CPU, and both backends shade its records (the mesh passes themselves
     are compared in tests/test_mesh.py)."""
-    from .scene import render as scene_render
-
     extra = scene_render.mesh_records(graph, width, height, "cpu")
     cpu = interp.evaluate(graph, width, height, params=params, extra=extra)
     ref = interp.evaluate(graph, width, height, precision="f64", params=params, extra=extra)
@@ -747,8 +743,6 @@ def heatmap(report: Report) -> np.ndarray:
 
 def write_heatmap(path: str, report: Report) -> None:
     """Write :func:`heatmap` as data (no colour encoding), atomically, through OpenImageIO."""
-    from .io import images
-
     images.write_image(path, heatmap(report), VEC3)
 
 
@@ -788,8 +782,6 @@ def _crosscheck_file(file: str, size: str, as_json: bool, heatmap_path: str | No
     graph = compile_file(file).graph
     values = overrides(graph, assignments)
     if heatmap_path:
-        from .io import images
-
         images.check_depth(heatmap_path, None, False)  # an unsupported format is reported before rendering
     report = crosscheck(graph, w, h, values)
     if heatmap_path:

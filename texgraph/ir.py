@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from .diagnostics import Diagnostic, Span
+from .inputs import ALL_INPUTS
 from .types import FLOAT, Type, float_type, join
 
 
@@ -128,8 +129,6 @@ class Graph:
 
     def used_inputs(self) -> list[str]:
         """Built-in inputs (derivative seeds included) read by a node, in canonical order."""
-        from .inputs import ALL_INPUTS
-
         read = {n.attr("name") for n in self.nodes if n.op == "input"}
         return [i for i in ALL_INPUTS if i in read]
 

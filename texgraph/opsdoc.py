@@ -10,7 +10,7 @@ from __future__ import annotations
 from .diagnostics import CompileError, Diagnostic, did_you_mean
 from .inputs import INPUTS
 from .lang.resolve import CONSTANTS, CONSTRUCTORS, signature_text
-from .ops.image import COMPOSITES
+from .lang.layers import LAYER_CALLS
 from .ops.registry import OpDef, all_ops, public_ops
 from .types import BY_NAME
 
@@ -120,7 +120,7 @@ def render_text(name: str | None = None) -> str:
         out.extend(op_text(d) for d in defs)
         out.append("")
     out.append("layers built on images")
-    out.extend(f"  {c.signature}\n{_indent(c.doc, '      ')}" for c in COMPOSITES.values())
+    out.extend(f"  {c.signature}\n{_indent(c.doc, '      ')}" for c in LAYER_CALLS.values())
     out.append("")
     out.append("operators (loosest binding first)")
     for row in OPERATORS:
@@ -179,7 +179,7 @@ def render_markdown(name: str | None = None) -> str:
         out += ["", f"## {family}", ""]
         out += [op_markdown(d) for d in defs]
     out += ["", "## Layers built on images", "", LAYERS_INTRO, ""]
-    out += [f"### `{c.name}`\n\n```\n{c.signature}\n```\n\n{c.doc.strip()}\n" for c in COMPOSITES.values()]
+    out += [f"### `{c.name}`\n\n```\n{c.signature}\n```\n\n{c.doc.strip()}\n" for c in LAYER_CALLS.values()]
     return "\n".join(out).rstrip("\n") + "\n"
 
 

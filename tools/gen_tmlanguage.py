@@ -28,7 +28,7 @@ sys.path.insert(0, str(ROOT))
 from texgraph.inputs import INPUTS  # noqa: E402
 from texgraph.lang.parse import grammar_text  # noqa: E402
 from texgraph.lang.resolve import CONSTANTS  # noqa: E402
-from texgraph.ops.image import COMPOSITES  # noqa: E402
+from texgraph.lang.layers import LAYER_CALLS  # noqa: E402
 from texgraph.ops.registry import public_ops  # noqa: E402
 
 TMLANGUAGE = ROOT / "grammar" / "texgraph.tmLanguage.json"
@@ -145,7 +145,7 @@ def tmlanguage() -> dict:
         by_scope.setdefault(scope, []).append(word)
     repo["keywords"] = {"patterns": [{**_scope(scope), "match": rf"\b({_alternation(ws)})\b"}
                                      for scope, ws in sorted(by_scope.items())]}
-    ops = sorted([*public_ops(), *COMPOSITES])  # the layer calls are called like ops
+    ops = sorted([*public_ops(), *LAYER_CALLS])  # the layer calls are called like ops
     repo["builtins"] = {"patterns": [
         {**_scope("support.function.builtin"), "match": rf"\b({_alternation(ops)})\b(?=\s*\()"},
         {**_scope("variable.language.input"), "match": rf"\b({_alternation(INPUTS)})\b"},

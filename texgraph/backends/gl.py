@@ -2,9 +2,7 @@
 (a GPU, or Mesa's llvmpipe on a plain CPU machine) and reads the outputs back from float targets."""
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
@@ -12,43 +10,11 @@ from ..diagnostics import CompileError, Diagnostic
 from ..inputs import MESH_INPUTS
 from ..ir import Graph
 from ..passes import effects
-from .glsl import Emitter, generate
+from . import gltextures as texgl
+from .glcontext import INSTALL_HINT, MAX_SIZE, VERTEX, GLUnavailable, context, renderer
+from .glsl import Emitter, gbuffer_sampler, generate
 
-VERTEX = """#version 330 core
-// A single triangle that covers the viewport.
-const vec2 tg_corners[3] = vec2[3](vec2(-1.0, -1.0), vec2(3.0, -1.0), vec2(-1.0, 3.0));
-void main() { gl_Position = vec4(tg_corners[gl_VertexID], 0.0, 1.0); }
-"""
-
-INSTALL_HINT = ("install Mesa's EGL and llvmpipe (Debian: apt-get install libegl1 libegl-mesa0 "
-                "libgl1-mesa-dri libgl1), or run with a GPU driver")
-MAX_SIZE = 16384
-
-
-class GLUnavailable(RuntimeError):
-    """No OpenGL 3.3 context could be created; the message says why and what to install."""
-
-
-@lru_cache(maxsize=1)
-def context():
-    """The process's shared headless context (created on first use)."""
-    import moderngl
-
-    try:
-        return moderngl.create_standalone_context(backend="egl", require=330)
-    except Exception as first:  # moderngl raises bare Exceptions from glcontext
-        if os.environ.get("DISPLAY"):
-            try:
-                return moderngl.create_standalone_context(require=330)
-            except Exception:
-                pass
-        raise GLUnavailable(f"cannot create a headless OpenGL 3.3 context ({first}); {INSTALL_HINT}") from None
-
-
-def renderer() -> str:
-    ctx = context()
-    return f"{ctx.info['GL_RENDERER']} ({ctx.info['GL_VERSION']})"
-
+__all__ = ["INSTALL_HINT", "MAX_SIZE", "VERTEX", "GLUnavailable", "Prepared", "context", "render", "renderer"]
 
 @dataclass
 class _Program:
@@ -127,9 +93,6 @@ class Prepared:
 
     def __init__(self, graph: Graph, width: int, height: int, params: dict[str, tuple] | None = None,
                  extra: dict | None = None):
-        from ..textures import gl as texgl  # it builds on this module (context, VERTEX)
-        from .glsl import gbuffer_sampler
-
         ctx = self.ctx = context()
         self.graph, self.width, self.height = graph, width, height
         self.owned: list = []

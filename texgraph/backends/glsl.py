@@ -16,10 +16,11 @@ import numpy as np
 from .. import __version__, glsl as helpers_lib
 from ..inputs import ALL_INPUTS, BAKE_ALIASES, BAKE_CONSTANTS, MESH_INPUTS
 from ..ir import Graph, Node, TextureRef
+from ..ops.image import hardware_sampler
 from ..ops.registry import get
 from ..textures import glsl as texglsl
 from ..textures.sampling import Sampler
-from ..types import Type
+from ..types import BY_NAME, Type
 
 TARGETS = ("glsl330", "glsl450", "essl300")
 SAMPLER_BINDING = 2  # glsl450: the first sampler's binding in set 0 (0 is TgParams, 1 TgBake)
@@ -112,8 +113,6 @@ class Emitter:
 
     def _hardware_states(self, name: str) -> list[Sampler]:
         if self._states is None:  # once per emitter: the graph does not change while it emits
-            from ..ops.image import hardware_sampler
-
             self._states = {}
             for n in self.graph.nodes:
                 hw = hardware_sampler(n) if n.op == "sample" and isinstance(n.attr("tex"), TextureRef) else None
@@ -126,8 +125,6 @@ class Emitter:
         """The sampler uniforms: per texture a node reads (in declaration order), the explicit
         path's ``tg_tex_<name>`` if a node samples it explicitly, then one per distinct hardware
         state; glsl450 bindings follow the params and bake blocks of set 0, in this order."""
-        from ..ops.image import hardware_sampler
-
         out: list[SamplerSlot] = []
         for t in self.graph.used_textures():
             kind = self.graph.textures[t].texture.kind
@@ -154,8 +151,6 @@ class Emitter:
         key = (name, inst_t.glsl if inst_t else None)
         if key not in self._helpers:
             for dep, dep_type in h.needs:
-                from ..types import BY_NAME
-
                 self.helper(dep, BY_NAME[dep_type] if dep_type else inst_t, user=name)
             self._helpers[key] = helpers_lib.instantiate(h, inst_t)
         users = self.included_by.setdefault(name, [])

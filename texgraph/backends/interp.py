@@ -8,46 +8,16 @@ bounded by the tile size, not the image size; per-pixel ops make a tiled render 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import Callable, Iterator
 
 import numpy as np
 
 from ..inputs import BAKE_ALIASES, BAKE_CONSTANTS
 from ..ir import Graph, Node
-from ..ops.registry import get
-from ..types import Type
+from ..ops.evaluate import Eval, cast, eval_node
 
 DTYPES = {"f32": np.float32, "f64": np.float64}
 DEFAULT_TILE = 128 * 128
-
-
-@dataclass
-class Eval:
-    """What an op's numpy implementation sees besides its arguments."""
-
-    dtype: type
-    inputs: dict[str, np.ndarray] = field(default_factory=dict)
-    params: dict[str, np.ndarray] = field(default_factory=dict)
-    node: Node | None = None
-    arg_types: list[Type] = field(default_factory=list)
-
-    def f(self, x) -> np.ndarray:
-        """A float array of this evaluation's precision."""
-        return np.asarray(x, dtype=self.dtype)
-
-
-def cast(value, t: Type, dtype) -> np.ndarray:
-    target = {"f": dtype, "i": np.int32, "b": np.bool_}[t.base]
-    return np.asarray(value).astype(target, copy=False)
-
-
-def eval_node(ev: Eval, graph: Graph, node: Node, args: list[np.ndarray]) -> np.ndarray:
-    """Evaluate one node from its argument values."""
-    ev.node = node
-    ev.arg_types = [graph.nodes[a].type for a in node.args]
-    impl = get(node.op).numpy
-    return cast(impl(ev, *args, **node.attr_dict), node.type, ev.dtype)
 
 
 def param_values(graph: Graph, overrides: dict[str, tuple] | None, dtype) -> dict[str, np.ndarray]:

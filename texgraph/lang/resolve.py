@@ -18,13 +18,16 @@ from ..io.color import decode_hex
 from ..io.inputs import InputError, read_file
 from .. import textures
 from ..ir import Graph, ParamInfo, TextureInfo, TextureRef
-from ..ops.image import COMPOSITES, COORD_WIDTH, Composite, wrap_modes
+from ..ops.image import COORD_WIDTH, wrap_modes
 from ..ops.registry import OpDef, OpParam, public_ops
 from ..ops.registry import get as get_op  # operators lower to internal (hidden) ops
 from ..passes.fold import constant_value
+from ..scene.model import channel_output
 from ..types import BOOL, BY_NAME, COLOR, FLOAT, INT, RGBA, VEC3, Type, can_convert, float_type, join, same_shape
 from . import ast
+from .layers import LAYER_CALLS, LayerCall
 from .parse import decode_source, keywords, parse_text, recursion_headroom
+from .scene import SceneDeclarer
 
 CONSTANTS = {"pi": math.pi, "tau": 2 * math.pi}
 # Settings of a texture declaration that are defaults of 'sample'.
@@ -95,8 +98,6 @@ class Resolver:
                 self._guard(lambda d=d: self._texture(d.name), d.name_span)
         scene_decls = [d for d in module.decls if isinstance(d, ast.SceneDecl) and self.decls.get(d.name) is d]
         if scene_decls:
-            from ..scene.declare import SceneDeclarer
-
             try:
                 self.graph.scene = SceneDeclarer(self).declare(scene_decls)
             except CompileError as e:
@@ -294,7 +295,6 @@ class Resolver:
 
     def reads_input(self, material, name: str) -> bool:
         """Whether any channel of ``material`` (already resolved) reads the built-in input ``name``."""
-        from ..scene.model import channel_output
 
         roots = [self.graph.outputs[channel_output(material.name, c)] for c in material.channels
                  if channel_output(material.name, c) in self.graph.outputs]
@@ -610,13 +610,13 @@ class Resolver:
             return self._call_fn(self.fns[name], e, scope)
         if name in self.ops:
             return self._call_op(self.ops[name], e, scope)
-        if name in COMPOSITES:
-            return self._call_composite(COMPOSITES[name], e, scope)
+        if name in LAYER_CALLS:
+            return self._call_layer(LAYER_CALLS[name], e, scope)
         if name in self.bad_fns:
             raise _Poisoned()
         if name in self.unparsed_fns:
             raise _Poisoned()
-        hint = did_you_mean(name, list(self.ops) + list(COMPOSITES) + list(self.fns) + sorted(CONSTRUCTORS))
+        hint = did_you_mean(name, list(self.ops) + list(LAYER_CALLS) + list(self.fns) + sorted(CONSTRUCTORS))
         is_value = name in INPUTS or name in CONSTANTS or \
             (name in scope.values or name in scope.lets if scope else name in self.decls)
         if is_value:
@@ -624,7 +624,7 @@ class Resolver:
         raise CompileError(Diagnostic(f"unknown op '{name}'", e.callee_span,
                                       hint=hint or "'texgraph ops' lists every op"))
 
-    def _call_composite(self, c: Composite, e: ast.Call, scope: _Scope | None) -> int:
+    def _call_layer(self, c: LayerCall, e: ast.Call, scope: _Scope | None) -> int:
         """A layer op written as registered ops (texgraph/ops/image.py): its arguments bound, expanded."""
         return c.expand(self, self._bind(e, list(c.params), set(c.required), c.signature), e, scope)
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from ..diagnostics import SOURCES, CompileError, Diagnostic, Span, normalise_newlines
 from ..inputs import INPUTS
-from ..scene import declare as scene_ctors
+from ..lang import scene as scene_ctors
 from ..lang import ast
 from ..lang.parse import decode_source, keywords, parse_partial
 from ..lang.resolve import CONSTANTS, CONSTRUCTORS, Resolver, signature_text

@@ -27,6 +27,7 @@ import numpy as np
 
 from ..ir import Node, NodeBuilder
 from ..types import BOOL, FLOAT, VEC2, VEC3
+from ..textures.faces import cube_face_coords, dominant_axis
 from .math import _normalize
 from .registry import composite, op
 
@@ -47,13 +48,6 @@ def _vec(*components) -> np.ndarray:
 
 def _dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
-
-
-def dominant_axis(v: np.ndarray) -> np.ndarray:
-    """0, 1 or 2: the axis of v's largest |component|, ties going to z over y over x."""
-    a = np.abs(v)
-    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
-    return np.where(az >= np.maximum(ax, ay), 2, np.where(ay >= ax, 1, 0))
 
 
 # ---------------------------------------------------------------- IR building blocks (derivatives)
@@ -265,25 +259,6 @@ A zero q gives (½, ½).""",
 
 
 # ================================================================ cube maps
-def cube_face_coords(r: np.ndarray) -> np.ndarray:
-    """``(s, t, face)`` of directions ``r`` (``(..., 3)``), in r's float type: the numpy definition
-    of ``cube_face``, which cube-map sampling (:mod:`texgraph.textures.cube`) shares."""
-    x, y, z = r[..., 0], r[..., 1], r[..., 2]
-    axis = dominant_axis(r)
-    major = np.where(axis == 2, z, np.where(axis == 1, y, x))
-    neg = major < 0
-    face = (2 * axis + neg).astype(r.dtype)
-    # The sc and tc columns of GL 4.6 table 8.19, per face: +X −X +Y −Y +Z −Z.
-    sc = np.where(axis == 2, np.where(neg, -x, x), np.where(axis == 1, x, np.where(neg, z, -z)))
-    tc = np.where(axis == 1, np.where(neg, -z, z), -y)
-    m = np.abs(major)
-    zero = m == 0
-    safe = np.where(zero, 1, m)
-    s = np.where(zero, 0.5, 0.5 * (sc / safe + 1))
-    t = np.where(zero, 0.5, 0.5 * (tc / safe + 1))
-    return _vec(s, t, face)
-
-
 def _cube_face(ev, r):
     return cube_face_coords(np.asarray(r, dtype=ev.dtype))
 
@@ -339,7 +314,7 @@ def _reflection_d(d, node, dargs):
 
 
 op("reflection", "reflection(v: vec3, n: vec3) -> vec3",
-   """The mirror direction `r = 2n(n·v) − v` of `v` about the normal `n` (the seed's convention).
+   """The mirror direction `r = 2n(n·v) − v` of `v` about the normal `n` (v points away from the surface, towards the viewer).
 
 `v` points from the surface towards the eye (the view direction); r points from the surface
 towards what it reflects, the direction to look up with `latlong(r)` or `cube_face(r)`. This is

@@ -93,7 +93,7 @@ def cell_noise(p: np.ndarray) -> np.ndarray:
 
 
 def _omega(t: np.ndarray) -> np.ndarray:
-    """The seed lecture's cubic weight ω(t) = 2|t|³ − 3t² + 1, for |t| in [0, 1]."""
+    """The cubic Hermite weight ω(t) = 2|t|³ − 3t² + 1, for |t| in [0, 1]."""
     return (2 * t - 3) * t * t + 1
 
 
@@ -293,7 +293,7 @@ White noise constant over each cell (OSL's `cellnoise`); the same bits on every 
    derivative=PIECEWISE_CONSTANT)
 
 op("value_noise", "value_noise(p: P) -> float",
-   """Value-lattice noise in [−1, 1] (the seed lecture's "Perlin noise").
+   """Value-lattice noise in [−1, 1] (the interpolated lattice of random values that older texts call "Perlin noise").
 
 `n(p) = Σ ω(x − i)·ω(y − j)·ω(z − k)·r(i, j, k)` over the 8 lattice points (i, j, k) around p, with
 the cubic weight `ω(t) = 2|t|³ − 3t² + 1` (ω(0) = 1, ω(±1) = 0, ω(t) + ω(1 − t) = 1) and lattice
@@ -377,10 +377,10 @@ def _turbulence_d(d, node, dargs):
 op("turbulence",
    "turbulence(p: P, octaves: const int = 4, kind: enum(signed|abs) = signed, "
    "basis: enum(perlin|value) = perlin, frequency: float = 1.0) -> float",
-   f"""The seed lecture's 1/f sum of noise over `octaves` doublings of frequency.
+   f"""Perlin's 1/f sum (Perlin 1985) of noise over `octaves` doublings of frequency.
 
 `turb(p) = Σ_{{i<octaves}} noise(2ⁱf·p) / (2ⁱf)` with f = `frequency` and noise = `basis`; `kind: abs`
-sums `|noise|` instead (the seed's turb₂, whose creases make marble veins). The amplitude is the
+sums `|noise|` instead (Perlin's turbulence, whose creases make marble veins). The amplitude is the
 reciprocal of each octave's frequency, so the sum scales as 1/f; `frequency: 0` gives 0.
 `octaves` is 1 to {MAX_OCTAVES}.
 

@@ -1,4 +1,4 @@
-"""Pattern ops from the seed lecture: checker, gradient, wood, marble, and colour ramps.
+"""Classic procedural patterns (Perlin 1985; Ebert et al., *Texturing and Modeling*): checker, gradient, wood, marble, and colour ramps.
 
 Each is written as the same float operations in the same order in both backends (the GLSL lives in
 ``glsl/pattern.glsl``, except the ramp, which is emitted inline for its stops).
@@ -53,7 +53,7 @@ def _gradient_d(d, node, dargs):
 op("gradient", "gradient(p: P, axis: vec3 = (0, 1, 0)) -> float",
    """A sawtooth ramp along an axis: `fract(dot(p, axis)) = d − ⌊d⌋` with `d = p·axis`, in [0, 1).
 
-With the default axis it is the seed's `y − ⌊y⌋`; `axis: (1, 0, 0)` runs along x, a longer axis
+With the default axis it is the plain sawtooth `y − ⌊y⌋`; `axis: (1, 0, 0)` runs along x, a longer axis
 repeats more often. Along a coordinate axis it is exact.""",
    numpy=_gradient, glsl="tg_gradient({p}, {axis})", helpers=("gradient",), family=F,
    derivative=_gradient_d)

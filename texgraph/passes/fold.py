@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..backends.interp import Eval, eval_node
+from ..ops.evaluate import Eval, eval_node
 from ..ir import Graph, Node
 from ..ops.registry import get
 

@@ -7,22 +7,21 @@ from typing import Iterator
 
 import numpy as np
 
+from ..inputs import MESH_INPUTS
 from ..ir import Graph
+from . import meshcast, meshgl
 from .camera import rays, screen_uv
+from .meshcast import PlacedMesh
 
 
 def placed_meshes(graph: Graph) -> list:
     """The scene's meshes with their placement, for the mesh pass."""
-    from .meshcast import PlacedMesh
-
     return [PlacedMesh(o.mesh, o.matrix, o.index) for o in graph.scene.meshes]
 
 
 def mesh_records(graph: Graph, width: int, height: int, backend: str) -> dict[str, np.ndarray] | None:
     """The mesh pass's per-pixel records ``(H·W, C)`` (texgraph/inputs.py ``RENDERER_INPUTS``),
     cast on the CPU or rasterised by GL; None when the graph reads none."""
-    from ..inputs import MESH_INPUTS
-
     read = [i for i in graph.used_inputs() if i in MESH_INPUTS]
     if graph.scene is None or not read:
         return None
@@ -30,12 +29,8 @@ def mesh_records(graph: Graph, width: int, height: int, backend: str) -> dict[st
     camera = graph.scene.camera
     tangents = "mesh_tangent" in read  # a normal-mapped mesh: the pass interpolates them too
     if backend == "gl":
-        from . import meshgl
-
         records = meshgl.gbuffer(placed, camera, width, height, tangents)
     else:
-        from . import meshcast
-
         origins, dirs = rays(camera, screen_uv(width, height), width / height)
         records = meshcast.cast(placed, origins, dirs, tangents)
     return {k: np.asarray(records[k], dtype=np.float32).reshape(width * height, -1) for k in read}
@@ -46,14 +41,10 @@ def mesh_inputs(graph: Graph, width: int, height: int, backend: str) -> Iterator
     """The renderer inputs for drawing ``graph`` on ``backend``: on GL, the mesh pass's own
     textures, which the scene's shader reads in place (no read-back and upload again), released
     afterwards; on the CPU, :func:`mesh_records`."""
-    from ..inputs import MESH_INPUTS
-
     read = [i for i in graph.used_inputs() if i in MESH_INPUTS]
     if backend != "gl" or graph.scene is None or not read:
         yield mesh_records(graph, width, height, backend)
         return
-    from . import meshgl
-
     textures = meshgl.gbuffer_textures(placed_meshes(graph), graph.scene.camera, width, height,
                                        "mesh_tangent" in read)
     try:

@@ -36,7 +36,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..ops.mapping import cube_face_coords
+from .faces import cube_face_coords
 from .sampling import (PRECISIONS, Sampler, _axis, _radial, anisotropic_taps, finite_derivative,
                        select_levels)
 from .texture import Texture

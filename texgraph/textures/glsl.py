@@ -8,8 +8,8 @@ Two paths, one signature style:
   order, so the float32 interpreter and GLSL agree to float rounding.  ``levels`` is the number of
   mip levels uploaded (GLSL 3.30 and ESSL 3.00 cannot query it).
 * **hardware**: ``tg_tex_hw_<kind>(t, coord, dx, dy, wrap)`` is ``textureGrad`` with the GL sampler
-  state of :func:`texgraph.textures.gl.apply_sampler` (or a sampler object of
-  :func:`texgraph.textures.gl.make_sampler`, as the GL runner binds ``sample(..., hardware: true)``).  Only nearest and bilinear interpolation
+  state of :func:`texgraph.backends.gltextures.apply_sampler` (or a sampler object of
+  :func:`texgraph.backends.gltextures.make_sampler`, as the GL runner binds ``sample(..., hardware: true)``).  Only nearest and bilinear interpolation
   exist there; clamp to border needs desktop GL or ES 3.2, and linear filtering of float32 textures
   needs ``OES_texture_float_linear`` on ES.
 

@@ -15,7 +15,7 @@ the definition in :mod:`texgraph.textures.sampling`: the cross-check's rule for 
   levels' lookups at the coordinate.  Nearest-level selection: llvmpipe's rule coincides with the
   exact one at the level edges (powers of two), so it adds nothing there.
 * **Anisotropy.**  llvmpipe's anisotropic filter is EWA-like (elliptical, Gaussian-weighted, its
-  footprint from the coordinates' differences across each 2×2 quad), not the seed's N equal taps:
+  footprint from the coordinates' differences across each 2×2 quad), not N equal taps along the major axis:
   the two are different filters.  Both results are weighted means of texels (and the border
   colour) with weights that are non-negative and sum to 1, so they lie within the texels' range
   and differ by at most that range R: the only bound that holds for any footprint.
@@ -26,7 +26,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from .sampling import Sampler, sample
+from .lookup import sample
+from .sampling import Sampler
 from .texture import Texture
 
 SUBTEXEL = 2.0**-9  # half a step of an 8-bit sub-texel weight

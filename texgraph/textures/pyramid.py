@@ -1,10 +1,10 @@
-"""Mip pyramids: the seed's 2×2 box pre-filter, extended exactly to odd sizes.
+"""Mip pyramids: the classic 2×2 box pre-filter (Williams 1983), extended exactly to odd sizes.
 
 Level ``l + 1`` halves each filtered axis of level ``l`` to ``max(1, ⌊n/2⌋)`` texels, the sizes GL
 gives a mip chain, so the same levels upload to GL unchanged.  Each axis is filtered separately:
 
 * an even axis averages texel pairs: ``(a[2i] + a[2i+1]) / 2`` (in 2D the pairs along x then y make
-  the seed's 2×2 box);
+  the classic 2×2 box);
 * an odd axis ``n = 2m + 1`` gives ``m`` texels, each the area-weighted average of the input over its
   footprint ``[i·n/m, (i+1)·n/m)`` (width ``2 + 1/m`` texels), i.e. three taps ``2i, 2i+1, 2i+2``
   with weights ``(m−i)/n, m/n, (i+1)/n``.  The weights sum to 1 and every input texel contributes

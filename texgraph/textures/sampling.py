@@ -241,10 +241,10 @@ def sample(tex: Texture, sampler: Sampler, coords: Sequence, dx: Sequence | None
     scalars that broadcast together) with screen derivatives ``dx`` = (∂u/∂x, ∂v/∂x[, ∂w/∂x]) and
     ``dy`` likewise (None: zero, i.e. the finest level).  Returns ``shape + (channels,)`` in the
     precision's float type ('f32' mirrors GLSL, 'f64' is the reference).  A cube map takes a
-    direction (x, y, z) and its derivatives: :func:`texgraph.textures.cube.sample`."""
+    direction (x, y, z) and its derivatives: :func:`texgraph.textures.cube.sample` (and
+    :func:`texgraph.textures.lookup.sample` takes either kind)."""
     if tex.kind == "cube":
-        from . import cube  # it builds on this module
-        return cube.sample(tex, sampler, coords, dx, dy, precision)
+        raise ValueError("a cube map is sampled by texgraph.textures.cube.sample")
     F = PRECISIONS[precision]
     dims = _SPATIAL[tex.kind]
     ncoords = dims + (tex.kind == "2darray")

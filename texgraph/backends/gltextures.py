@@ -17,10 +17,10 @@ from typing import Sequence
 
 import numpy as np
 
-from ..backends.gl import VERTEX, context
-from . import glsl
-from .sampling import Sampler
-from .texture import Texture
+from ..textures import glsl
+from ..textures.sampling import Sampler
+from ..textures.texture import Texture
+from .glcontext import VERTEX, context
 
 _TARGET = {"1d": 0x0DE1, "2d": 0x0DE1, "3d": 0x806F, "2darray": 0x8C1A, "cube": 0x8C1A}
 _CUBE_MAP, _CUBE_FACE0 = 0x8513, 0x8515  # GL_TEXTURE_CUBE_MAP, _POSITIVE_X (faces follow in GL order)

@@ -7,10 +7,11 @@ from pathlib import Path
 from typing import Any
 
 from ..diagnostics import CompileError, Diagnostic, Span, did_you_mean
-from ..lang import ast
+from ..scene import mesh as meshes
+from ..scene.camera import Camera
 from ..types import COLOR, FLOAT, VEC2, VEC3
-from .camera import Camera
-from .model import CHANNELS, Environment, Light, Material, Scene, SceneObject, channel_output, object_matrix
+from . import ast
+from ..scene.model import CHANNELS, Environment, Light, Material, Scene, SceneObject, channel_output, object_matrix
 
 REQUIRED = object()
 
@@ -266,7 +267,6 @@ class SceneDeclarer:
                                          object_matrix(v["translate"], v["rotate"], scale), size, mesh, d.span))
 
     def _mesh(self, d: ast.SceneDecl, file: str, span: Span, material: Material) -> Any:
-        from . import mesh as meshes
 
         path = Path(d.span.file).resolve().parent / file
         try:
