@@ -21,27 +21,42 @@ def test_the_composites_are_the_ones_meant():
 
 
 @pytest.mark.parametrize("name", COMPOSITES)
-def test_no_composite_node_survives_the_pipeline(name):
+def test_only_composites_with_a_native_lowering_survive_the_pipeline(name):
     from test_registry import _reduce  # the registry's own call of every op, from its signature
 
     graph = compile_text(f"output o: float = {_reduce(all_ops()[name])}\n", f"{name}.tg").graph
-    assert not any(all_ops()[n.op].is_composite for n in graph.nodes)
+    assert all(all_ops()[n.op].glsl is not None for n in graph.nodes if all_ops()[n.op].is_composite)
 
 
 def test_a_composite_cannot_be_given_its_own_implementations():
-    for own in ("numpy", "glsl", "derivative", "helpers"):
+    for own in ("numpy", "derivative"):
         with pytest.raises(ValueError, match="follows from its IR"):
             composite("not_an_op", "not_an_op(x: float) -> float", "-", build=lambda b, n, a: a[0],
                       family="test", **{own: None})
+    with pytest.raises(ValueError, match="native GLSL lowering"):
+        composite("not_an_op", "not_an_op(x: float) -> float", "-", build=lambda b, n, a: a[0],
+                  family="test", helpers=("div",))
     assert "not_an_op" not in all_ops()
 
 
-def test_composites_may_build_from_composites():
-    # transform_uv's expansion is arithmetic and trig only; over-of-blend nests two composites.
-    g = compile_text("output o: rgba = over(rgba(blend(uv.x, uv.y, mode: screen), 0, 0, 0.5), "
-                     "rgba(transform_uv(uv, rotate: 1), 0, 1))", "n.tg").graph
-    assert {n.op for n in g.nodes} <= {"input", "swizzle", "const", "construct", "add", "sub", "mul", "div",
-                                       "splat", "sin", "cos", "neg"}
+def test_a_native_lowering_is_glsl_only_and_the_rest_follows_from_the_expansion():
+    from texgraph.backends import glsl
+
+    g = compile_text("output o: float = fbm(position * 4, octaves: 4)", "f.tg").graph
+    assert [n.op for n in g.nodes].count("fbm") == 1  # kept whole for its loop
+    body = glsl.generate(g, "glsl330").code
+    body = body[body.rindex("float tg_out_o("):]
+    assert "tg_fbm_perlin(" in body and "tg_perlin(" not in body
+    # The interpreter's value is the expansion's, bit for bit, in both precisions: the same sum
+    # written out by hand in the language.
+    by_hand = compile_text("let p = position * 4\noutput o: float = 1.0 * perlin(1.0 * p) + "
+                           "0.5 * perlin(2.0 * p) + 0.25 * perlin(4.0 * p) + 0.125 * perlin(8.0 * p)", "h.tg").graph
+    for precision in ("f32", "f64"):
+        assert np.array_equal(interp.evaluate(g, 16, 8, precision=precision)["o"],
+                              interp.evaluate(by_hand, 16, 8, precision=precision)["o"])
+    # A derivative is that of the expansion, built beside the node.
+    d = compile_text("output o: float = dx(fbm(position * 4, octaves: 2)) * 64", "d.tg").graph
+    assert sum(n.op == "perlin_gradient" for n in d.nodes) == 2
 
 
 def test_expansion_keeps_an_effect_class_as_a_marker():

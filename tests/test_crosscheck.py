@@ -172,6 +172,30 @@ def test_mod_of_the_smallest_normal_passes_the_crosscheck(gl_context):
     assert crosscheck(g, 8, 8).passed
 
 
+def test_exact_operations_add_no_error_of_their_own():
+    # Scaling by a power of two and floor are exact on both sides: no bound grows from them.
+    exact = tolerance(graph_of("param k: float = 2.75\noutput h: float = floor(k * 4) * 0.5"), 2, 2)
+    assert (exact.tolerance["h"] == 0).all()
+    rounded = tolerance(graph_of("param k: float = 2.75\noutput h: float = k * 0.3"), 2, 2)
+    assert (rounded.tolerance["h"] > 0).all()
+
+
+def test_a_continuous_choice_is_not_flagged_and_a_jump_is():
+    # A linear ramp's segments meet at its stops: where t may cross one, the choice does not jump.
+    # At 64 pixels, uv.x * 64 + 0.5 is exactly 32 at pixel 31: on the stop.
+    ramp = tolerance(graph_of("output h: float = ramp(uv.x * 64 + 0.5, [(0, 0.0), (32, 1.0), (64, 0.25)])"), 64, 2)
+    assert not ramp.flagged["h"].any()
+    step = tolerance(graph_of("output h: float = ramp(uv.x * 64 + 0.5, [(0, 0.0), (32, 0.0), (32, 1.0)])"), 64, 2)
+    assert step.flagged["h"][:, 31].all() and step.flagged["h"].sum() == 2  # the hard edge: a jump
+
+
+def test_noise_on_lattice_points_is_not_flagged():
+    # At 48x48, position * 96 puts every pixel on a lattice point, where Perlin noise is 0: the
+    # tile shows no values to measure a jump against, and noise has none.
+    g = graph_of("output h: float = perlin(position * 96)")
+    assert not tolerance(g, 48, 48).flagged["h"].any()
+
+
 def test_flags_excuse_only_flagged_pixels():
     ones = np.ones((4, 4, 1))
     flagged = np.zeros((4, 4), dtype=bool)

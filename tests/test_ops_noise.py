@@ -232,15 +232,26 @@ def test_fbm_worked_by_hand(gl_context):
         assert_gl_agrees(s.gl, s.f32, 4 * E_PERLIN)
 
 
+def _turbulence_ref(p: np.ndarray, octaves: int, f: float, absolute: bool) -> np.ndarray:
+    """Perlin's reference noise summed as the docs define turbulence, point by point."""
+    terms = [np.array([ref.noise(*(q * f * 2**i)) for q in p]) / (f * 2**i) for i in range(octaves)]
+    return sum(np.abs(t) if absolute else t for t in terms)
+
+
+def _fbm_ref(p: np.ndarray, octaves: int, lacunarity: float, gain: float) -> np.ndarray:
+    return sum(gain**i * np.array([ref.noise(*(q * lacunarity**i)) for q in p]) for i in range(octaves))
+
+
 def test_octave_sums_match_their_definition_in_float64():
     rng = np.random.default_rng(11)
-    p = rng.uniform(-50, 50, (500, 3))
-    t = noise.turbulence(p, 5, 1.5, True, noise.perlin)
-    want = sum(np.abs([ref.noise(*(q * 1.5 * 2**i)) for q in p]) / (1.5 * 2**i) for i in range(5))
-    assert np.max(np.abs(t - want)) <= 1e-12
-    f = noise.fbm(p, 4, 1.9, 0.6, noise.perlin)
-    want = sum(0.6**i * np.array([ref.noise(*(q * 1.9**i)) for q in p]) for i in range(4))
-    assert np.max(np.abs(f - want)) <= 1e-12
+    p = rng.uniform(-50, 50, (40, 3))
+    points = [tuple(q) for q in p]
+    t = sample("turbulence(q, octaves: 5, kind: abs, frequency: 1.5)", points)
+    np.testing.assert_allclose(t.f64, _turbulence_ref(p, 5, 1.5, True), rtol=0, atol=1e-12)
+    f = sample("fbm(q, octaves: 4, lacunarity: 1.9, gain: 0.6)", points)
+    np.testing.assert_allclose(f.f64, _fbm_ref(p, 4, 1.9, 0.6), rtol=0, atol=1e-12)
+    assert_gl_agrees(t.gl, t.f32, 16 * E_PERLIN)  # GL's native loops against the expansion
+    assert_gl_agrees(f.gl, f.f32, 16 * E_PERLIN)
 
 
 # ---------------------------------------------------------------- large coordinates
@@ -322,7 +333,7 @@ def test_frequency_lacunarity_and_gain_can_be_params(gl_context):
     s = render_row(g, 32, params={"f": (2.5,), "gain": (0.7,)})
     uv = (np.arange(32) + 0.5) / 32
     p = np.stack([uv * 4, np.full(32, 2.0), np.zeros(32)], axis=-1)  # one row: v = ½, so y = 2
-    want = noise.turbulence(p, 4, 2.5, False, noise.perlin) + noise.fbm(p, 6, 2.0, 0.7, noise.perlin)
+    want = _turbulence_ref(p, 4, 2.5, False) + _fbm_ref(p, 6, 2.0, 0.7)
     np.testing.assert_allclose(s.f64, want, rtol=0, atol=1e-12)
     assert_gl_agrees(s.gl, s.f32, 8 * E_PERLIN)
 
@@ -352,7 +363,7 @@ def test_only_the_helpers_an_op_needs_are_emitted():
     perlin = _code("output o: float = perlin(position * 8)")
     assert "tg_perlin_perm" in perlin and "tg_pcg3d" not in perlin and "tg_value" not in perlin
     turb = _code("output o: float = turbulence(position, basis: value)")
-    assert "tg_turbulence_value" in turb and "tg_perlin" not in turb and "tg_fbm" not in turb
+    assert "tg_turbulence_value_noise" in turb and "tg_perlin" not in turb and "tg_fbm" not in turb
     fbm = _code("output o: float = fbm(position)")
     assert "tg_fbm_perlin" in fbm and "tg_turbulence" not in fbm and "tg_pcg3d" not in fbm
     cell = _code("output o: float = cell_noise(position)")

@@ -85,8 +85,8 @@ def test_every_op_is_complete():
         assert op.family, name
         if op.is_composite:
             assert callable(op.build), name
-            assert op.numpy is None and op.glsl is None and not op.helpers, \
-                f"composite {name} has its own numpy or GLSL: they follow from its IR"
+            assert op.numpy is None, f"composite {name} has its own numpy: it follows from its IR"
+            assert op.glsl is not None or not op.helpers, name  # helpers only for a native lowering
             assert op.derivative is None, f"composite {name} has a hand-written derivative rule"
             continue
         assert callable(op.numpy), name

@@ -198,25 +198,6 @@ def _atan2(s: Site):
     return (ATAN_ULP + NUMPY_ULP) * EPS * np.abs(s.out), None
 
 
-def _turbulence_extra(s: Site) -> np.ndarray:
-    # amp = 1/f is a GLSL division (2.5 ulp): the octave sum Σ amp·|n| ≤ 2/|f| (|n| ≤ 1).
-    f = np.abs(s.args[1])
-    with np.errstate(divide="ignore"):
-        return np.where(f == 0, 0.0, 2 * EPS * 2 / np.where(f == 0, 1.0, f))
-
-
-def _wood_extra(s: Site) -> np.ndarray:
-    # sqrt (4.5 ulp in GLSL), the unit turbulence's division, times the ring slope 2π; the cosine.
-    p, amount = s.args
-    r = np.sqrt(p[..., 1] ** 2 + p[..., 2] ** 2)
-    return 2 * math.pi * (4 * EPS * r + np.abs(amount) * 4 * EPS) + _sin_cos_gl(np.full_like(r, 2 * math.pi))
-
-
-def _marble_extra(s: Site) -> np.ndarray:
-    # ½·sin of a phase in [0, 2π), and the unit turbulence's division times the slope π.
-    return 0.5 * _sin_cos_gl(np.full(s.out.shape, 2 * math.pi)) + math.pi * 4 * EPS
-
-
 # ---- mapping ops (texgraph/ops/mapping.py; docs/mapping.md derives each bound)
 def _half_quotient(c: np.ndarray) -> np.ndarray:
     # ½(c + 1) with c a quotient: ½ + 2.5 ulp on c, ½ulp per side on c + 1, the halving exact.
@@ -352,9 +333,23 @@ def _sample_explicit(s: Site, tex):
 
 # Ops whose disagreement is derived here (docs/crosscheck.md has the table).  Every
 # 'transcendental' op needs an entry; other ops without one use their accuracy class.
+def _mul(s: Site):
+    # ½ulp each side, + ½ulp where GLSL fuses it into an add (fma); none where the product of the
+    # two float32 values is itself a float32 (a power-of-two scale, small integers): then every
+    # correctly rounded multiply, and an fma, give it exactly.
+    return np.where(s.exact == s.out, 0.0, 1.5 * EPS * np.abs(s.out)), None
+
+
+def _exact_result(s: Site):
+    # The result is representable and both sides compute it exactly (GLSL and Vulkan require the
+    # correct result for these), so only the arguments' own deviations move it.
+    return np.zeros(()), None
+
+
 RULES: dict[str, Rule] = {
+    **{name: _exact_result for name in ("floor", "ceil", "abs", "sign", "min", "max", "clamp", "step")},
     "add": _sum, "sub": _sum,
-    "mul": _rel(1.5),  # ½ulp each side, + ½ulp where GLSL fuses it into an add (fma)
+    "mul": _mul,
     "div": _rel(3),  # ½ulp numpy, 2.5 ulp GLSL
     "mix": _mix, "smoothstep": _smoothstep, "mod": _mod,
     "sqrt": _rel(5),  # ½ulp numpy, 4.5 ulp GLSL (1/inversesqrt)
@@ -364,12 +359,6 @@ RULES: dict[str, Rule] = {
     "cube_face": _cube_face,
     "reflection": _reflection, "triplanar_weights": _triplanar_weights,
     "sample": _sample,
-}
-
-# Ops that use their class's own-rounding term plus GLSL built-ins that numpy computes more
-# precisely (division, sqrt, sin/cos): the excess of those built-ins.
-EXTRAS: dict[str, Callable[[Site], np.ndarray]] = {
-    "turbulence": _turbulence_extra, "wood": _wood_extra, "marble": _marble_extra,
 }
 
 # Built-in inputs: what GLSL's main computes them with (uv = gl_FragCoord.xy / resolution, and
@@ -430,18 +419,36 @@ def _noise_floor(*values: np.ndarray) -> np.ndarray:
 MOVES = frozenset({"select", "select_lt", "swizzle", "construct", "splat", "neg", "effect", "region"})
 
 
+def _differ(a: "_Value", b: "_Value", a64: np.ndarray, b64: np.ndarray, t: Type, pixels: int) -> np.ndarray:
+    """Per pixel: whether two sides of a choice differ by more than their own Δs and rounding.
+    Where they do not, the choice joins them continuously (the segments of a linear ramp meet
+    at its stops), and a flip of it moves the result no further than the deviation analysis
+    already adds to Δ."""
+    shape = _pixel_shape(t, pixels)
+    a64, b64, da, db = (np.broadcast_to(np.asarray(x, dtype=np.float64), shape)
+                        for x in (a64, b64, a.delta, b.delta))
+    with np.errstate(invalid="ignore"):
+        far = ~(np.abs(a64 - b64) <= da + db + 8 * EPS * np.maximum(np.abs(a64), np.abs(b64)))  # NaN: far
+    return _any_component(far, t)
+
+
 def _inherited_flags(node: Node, args: list["_Value"], args64: list, pixels: int) -> np.ndarray:
     """The flags a node takes from its arguments.  A choice (``select``, ``select_lt``) takes the
     flags of its condition and of the side it picks only: what the other side does at a pixel
     (a missed object's intersection, a branch not taken) cannot reach the result, unless the
-    condition may flip, and then the condition is flagged itself."""
+    condition may flip, and then the condition is flagged itself, where the two sides differ by
+    more than rounding."""
     def mask(a: "_Value") -> np.ndarray:
         return np.broadcast_to(np.asarray(a.flagged, dtype=bool), (pixels,))
 
     if node.op == "select":
         cond, a, b = args
         pick = np.broadcast_to(np.asarray(args64[0], dtype=bool), (pixels,))
-        return mask(cond) | np.where(pick, mask(a), mask(b))
+        if node.type.base == "f":
+            doubt = mask(cond) & _differ(a, b, args64[1], args64[2], node.type, pixels)
+        else:
+            doubt = mask(cond)
+        return doubt | np.where(pick, mask(a), mask(b))
     if node.op == "select_lt":
         x, y, a, b = args
         less = np.asarray(args64[0] < args64[1])
@@ -519,7 +526,8 @@ class _Analysis:
                 amount = shift if t.width == 1 else shift[..., c]
                 if not np.any(amount > 0):
                     continue
-                dev, jump = self._deviation(node, args64, types, i, c, amount, exact)
+                dev, jump = self._deviation(node, args64, types, i, c, amount, exact,
+                                            [a.delta for j, a in enumerate(args) if j != i and types[j].base == "f"])
                 delta = delta + dev
                 flagged |= jump
         own, own_flags = self._own(site, rule, opdef.accuracy)
@@ -531,8 +539,9 @@ class _Analysis:
         return _Value(v, delta, flagged)
 
     def _deviation(self, node: Node, args64: list, types: list[Type], i: int, c: int, amount: np.ndarray,
-                   exact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """max over ±amount of |f(a') − f(a)|, per output component, and where it jumps."""
+                   exact: np.ndarray, others: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """max over ±amount of |f(a') − f(a)|, per output component, and where it jumps.
+        ``others``: the Δs of the node's other float arguments."""
         def moved(scale: float, sign: float) -> np.ndarray:
             shifted = list(args64)
             shifted[i] = _shift(args64[i], types[i], c, sign * scale * amount, self.pixels)
@@ -543,8 +552,15 @@ class _Analysis:
         base = np.asarray(exact).astype(np.float64)
         if types[i].base == "b":  # a bool that may flip: one alternative
             r = moved(1.0, 1.0)
-            dev = np.abs(r - base)
-            return _nan_is_inf(dev), _any_component(dev > 0, node.type)
+            dev = _nan_is_inf(np.abs(r - base))
+            if node.type.base != "f":
+                return dev, _any_component(dev > 0, node.type)
+            # A jump only where the alternative lies beyond the other arguments' Δs and rounding:
+            # short of that the choice joins its sides continuously (a linear ramp's segments at
+            # a stop), and dev, added to Δ, covers the flip.
+            near = sum(others, np.zeros(())) + 8 * EPS * np.maximum(np.abs(base), np.abs(r))
+            with np.errstate(invalid="ignore"):
+                return dev, _any_component(~(dev <= near), node.type)
 
         def response(scale: float) -> np.ndarray:
             r = [np.abs(moved(scale, sign) - base) for sign in (1.0, -1.0)]
@@ -561,6 +577,10 @@ class _Analysis:
         # stationary point, x^2.2 at 0) cannot hide a jump that matters.
         finite = np.abs(base[np.isfinite(base)])
         scale = float(finite.max()) if finite.size else 0.0
+        if get(node.op).accuracy == "noise":
+            # Noise spans about [−1, 1]: a jump under an ulp of that range cannot matter, even in
+            # a tile where the noise is 0 at every pixel (points on the lattice).
+            scale = max(scale, 1.0)
         slack = LINEARITY * d + EPS * scale + _noise_floor(base, d)
         with np.errstate(invalid="ignore"):
             jump = (np.abs(d - 2 * response(0.5)) > slack) | (np.abs(d - 3 * response(1 / 3)) > slack)
@@ -577,13 +597,10 @@ class _Analysis:
         if accuracy == "exact":  # exact, or one correctly rounded operation (fract)
             return EPS * np.abs(site.out), None
         # Same operations in the same order on both sides (each family's contract): each side's
-        # own rounding is the interpreter's, measured over the tile; plus the excess of GLSL
-        # built-ins that numpy computes more precisely.
+        # own rounding is the interpreter's, measured over the tile.
         err = np.abs(site.out - site.exact)
         finite = err[np.isfinite(err)]
-        own = np.full(np.shape(site.out), 2 * float(finite.max()) if finite.size else 0.0)
-        extra = EXTRAS.get(site.node.op)
-        return (own + extra(site) if extra else own), None
+        return np.full(np.shape(site.out), 2 * float(finite.max()) if finite.size else 0.0), None
 
 
 @dataclass

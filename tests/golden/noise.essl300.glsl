@@ -6,6 +6,8 @@
 uniform float tg_p_scale;
 uniform float tg_p_warp;
 
+float tg_div(float a, float b) { return b == 0.0 ? 0.0 : a / b; }
+
 // Ken Perlin's improved noise (2002) and his permutation table
 const int tg_perlin_perm[256] = int[256](151,160,137,91,90,15,131,13,201,95,96,53,194,233,7,225,140,36,
 103,30,69,142,8,99,37,240,21,10,23,190,6,148,247,120,234,75,0,26,197,62,94,252,219,203,117,35,11,32,57,
@@ -44,9 +46,9 @@ float tg_perlin(vec3 p) {
     return tg_perlin_lerp(s.z, y0, y1);
 }
 
-// sum of noise(2^i f p) / (2^i f), i < octaves; frequency 0 gives 0 (as x / 0 does)
+// turbulence's native loop, its IR's operations in order: sum of noise(2^i f p) / (2^i f), i < octaves
 float tg_turbulence_perlin(vec3 p, int octaves, float f, bool absolute) {
-    float sum = 0.0, amp = f == 0.0 ? 0.0 : 1.0 / f;
+    float sum = 0.0, amp = tg_div(1.0, f);
     for (int i = 0; i < octaves; ++i) {
         float n = tg_perlin(f * p);
         sum += amp * (absolute ? abs(n) : n);
@@ -84,7 +86,8 @@ float tg_value_noise(vec3 p) {
     return w0.z * (w0.y * x00 + w1.y * x10) + w1.z * (w0.y * x01 + w1.y * x11);
 }
 
-float tg_fbm_value(vec3 p, int octaves, float lacunarity, float gain) {
+// fbm's native loop: sum of gain^i noise(lacunarity^i p), i < octaves
+float tg_fbm_value_noise(vec3 p, int octaves, float lacunarity, float gain) {
     float sum = 0.0, amp = 1.0, f = 1.0;
     for (int i = 0; i < octaves; ++i) {
         sum += amp * tg_value_noise(f * p);
@@ -93,7 +96,7 @@ float tg_fbm_value(vec3 p, int octaves, float lacunarity, float gain) {
     return sum;
 }
 
-// sum of gain^i noise(lacunarity^i p), i < octaves
+// fbm's native loop: sum of gain^i noise(lacunarity^i p), i < octaves
 float tg_fbm_perlin(vec3 p, int octaves, float lacunarity, float gain) {
     float sum = 0.0, amp = 1.0, f = 1.0;
     for (int i = 0; i < octaves; ++i) {
@@ -103,19 +106,7 @@ float tg_fbm_perlin(vec3 p, int octaves, float lacunarity, float gain) {
     return sum;
 }
 
-// 1/2 + 1/2 sin(2 pi (x + turb2(p))), the phase reduced to [0, 1) first
-float tg_marble(vec3 p, int octaves) {
-    float d = p.x + tg_turbulence_perlin(p, octaves, 1.0, true);
-    return 0.5 + 0.5 * sin(6.2831855 * (d - floor(d)));
-}
-
 float tg_cell_noise(vec3 p) { return float(tg_pcg3d(tg_lattice(floor(p))).x >> 8u) * (1.0 / 16777216.0); }
-
-// |cos(2 pi (d - floor d))|, d = sqrt(y^2 + z^2) + a turb(p)
-float tg_wood(vec3 p, float a, int octaves) {
-    float d = sqrt(p.y * p.y + p.z * p.z) + a * tg_turbulence_perlin(p, octaves, 1.0, false);
-    return abs(cos(6.2831855 * (d - floor(d))));
-}
 
 // (floor x + floor y + floor z) mod 2, summed as parities so that it is exact at any magnitude.
 float tg_checker(vec3 p) {
@@ -136,7 +127,7 @@ float tg_out_height(vec3 tg_in_position) {
     vec3 t6 = (tg_in_position * t5);
     float t8 = tg_turbulence_perlin(t6, 3, 1.0, false);
     vec3 t10 = (t6 + vec3(3.1, 1.7, 0.0));
-    float t12 = tg_fbm_value(t10, 3, 2.0, 0.5);
+    float t12 = tg_fbm_value_noise(t10, 3, 2.0, 0.5);
     vec3 t13 = vec3(t8, t12, 0.0);
     vec3 t14 = vec3(tg_p_warp);
     vec3 t15 = (t14 * t13);
@@ -150,38 +141,72 @@ vec3 tg_out_albedo(vec3 tg_in_position) {
     vec3 t6 = (tg_in_position * t5);
     float t8 = tg_turbulence_perlin(t6, 3, 1.0, false);
     vec3 t10 = (t6 + vec3(3.1, 1.7, 0.0));
-    float t12 = tg_fbm_value(t10, 3, 2.0, 0.5);
+    float t12 = tg_fbm_value_noise(t10, 3, 2.0, 0.5);
     vec3 t13 = vec3(t8, t12, 0.0);
     vec3 t14 = vec3(tg_p_warp);
     vec3 t15 = (t14 * t13);
     vec3 t16 = (t6 + t15);
-    float t20 = tg_marble(t16, 3);
-    vec3 t24 = (t20 < 0.0 ? vec3(0.029556828, 0.039546225, 0.051269453) : t20 < 0.6 ? vec3(0.029556828, 0.039546225, 0.051269453) + (vec3(0.35153264, 0.39157248, 0.4341537) - vec3(0.029556828, 0.039546225, 0.051269453)) * ((t20 - 0.0) * 1.6666666) : t20 < 1.0 ? vec3(0.35153264, 0.39157248, 0.4341537) + (vec3(0.8713672) - vec3(0.35153264, 0.39157248, 0.4341537)) * ((t20 - 0.6) * 2.5) : vec3(0.8713672));
-    float t25 = tg_value_noise(t6);
-    float t26 = tg_perlin(t6);
-    float t27 = tg_cell_noise(t6);
-    vec3 t28 = vec3(t25, t26, t27);
-    vec3 t32 = (t24 * t28);
-    vec3 t33 = (vec3(2.0) * t32);
-    vec3 t34 = (vec3(1.0) - t24);
-    vec3 t35 = (vec3(1.0) - t28);
-    vec3 t36 = (t34 * t35);
-    vec3 t37 = (vec3(2.0) * t36);
-    vec3 t38 = (vec3(1.0) - t37);
-    vec3 t40 = mix(t38, t33, lessThan(t24, vec3(0.5)));
-    vec3 t42 = (t24 * vec3(0.7));
-    vec3 t44 = (t40 * vec3(0.3));
-    vec3 t45 = (t42 + t44);
-    return t45;
+    float t20 = t16.x;
+    float t21 = tg_turbulence_perlin(t16, 3, 1.0, true);
+    float t22 = (t20 + t21);
+    float t24 = fract(t22);
+    float t25 = (6.2831855 * t24);
+    float t26 = sin(t25);
+    float t27 = (0.5 * t26);
+    float t28 = (0.5 + t27);
+    float t33 = (t28 - 0.6);
+    float t35 = (t33 * 2.5);
+    vec3 t37 = vec3(t35);
+    vec3 t38 = (vec3(0.5198346, 0.47979474, 0.4372135) * t37);
+    vec3 t39 = (vec3(0.35153264, 0.39157248, 0.4341537) + t38);
+    bool t40 = (t28 < 1.0);
+    vec3 t41 = (t40 ? t39 : vec3(0.8713672));
+    float t42 = (t28 - 0.0);
+    float t44 = (t42 * 1.6666666);
+    vec3 t46 = vec3(t44);
+    vec3 t47 = (vec3(0.3219758, 0.35202625, 0.38288426) * t46);
+    vec3 t48 = (vec3(0.029556828, 0.039546225, 0.051269453) + t47);
+    bool t49 = (t28 < 0.6);
+    vec3 t50 = (t49 ? t48 : t41);
+    bool t51 = (t28 < 0.0);
+    vec3 t52 = (t51 ? vec3(0.029556828, 0.039546225, 0.051269453) : t50);
+    float t53 = tg_value_noise(t6);
+    float t54 = tg_perlin(t6);
+    float t55 = tg_cell_noise(t6);
+    vec3 t56 = vec3(t53, t54, t55);
+    vec3 t60 = (t52 * t56);
+    vec3 t61 = (vec3(2.0) * t60);
+    vec3 t62 = (vec3(1.0) - t52);
+    vec3 t63 = (vec3(1.0) - t56);
+    vec3 t64 = (t62 * t63);
+    vec3 t65 = (vec3(2.0) * t64);
+    vec3 t66 = (vec3(1.0) - t65);
+    vec3 t68 = mix(t66, t61, lessThan(t52, vec3(0.5)));
+    vec3 t70 = (t52 * vec3(0.7));
+    vec3 t72 = (t68 * vec3(0.3));
+    vec3 t73 = (t70 + t72);
+    return t73;
 }
 
 float tg_out_rings(vec3 tg_in_position) {
     vec3 t5 = vec3(tg_p_scale);
     vec3 t6 = (tg_in_position * t5);
-    float t46 = tg_wood(t6, 0.3, 2);
-    float t47 = tg_checker(t6);
-    float t48 = (t46 * t47);
-    float t50 = tg_gradient(t6, vec3(1.0, 1.0, 0.0));
-    float t51 = (t48 + t50);
-    return t51;
+    float t74 = t6.y;
+    float t75 = t6.z;
+    float t76 = (t74 * t74);
+    float t77 = (t75 * t75);
+    float t78 = (t76 + t77);
+    float t79 = sqrt(max(t78, 0.0));
+    float t80 = tg_turbulence_perlin(t6, 2, 1.0, false);
+    float t81 = (0.3 * t80);
+    float t82 = (t79 + t81);
+    float t83 = fract(t82);
+    float t84 = (6.2831855 * t83);
+    float t85 = cos(t84);
+    float t86 = abs(t85);
+    float t87 = tg_checker(t6);
+    float t88 = (t86 * t87);
+    float t90 = tg_gradient(t6, vec3(1.0, 1.0, 0.0));
+    float t91 = (t88 + t90);
+    return t91;
 }

@@ -6,6 +6,10 @@ Each ``.glsl`` file in this folder holds sections headed ``//! helper NAME [floa
 for vec2/vec3/vec4 and an ``any`` section a template for every float width; a section with no
 variant is not templated.  Template text uses ``$T`` (the GLSL type), ``$B`` (its bool vector),
 ``$N`` (its width) and ``$Z``/``$W`` (the third/fourth component, or the last one there is).
+
+A section headed ``//! helper NAME over F G ...`` is one source for a family of helpers, one per
+function named: ``NAME_F`` with ``$F`` replaced by ``F`` (and needing helper ``F``), and so on, for
+code that GLSL cannot parametrise by a function (an octave loop over each noise basis).
 """
 from __future__ import annotations
 
@@ -16,7 +20,7 @@ from importlib import resources
 
 from ..types import Type
 
-_HEADER = re.compile(r"^//! helper (\w+)(?: (float|vec|any))?(?: needs ((?:[\w:]+ ?)+))?\s*$")
+_HEADER = re.compile(r"^//! helper (\w+)(?: (float|vec|any))?(?: over ((?:\w+ ?)+?))?(?: needs ((?:[\w:]+ ?)+))?\s*$")
 
 
 @dataclass(frozen=True)
@@ -39,17 +43,21 @@ def library() -> dict[tuple[str, str | None], Helper]:
             m = _HEADER.match(line)
             if m:
                 if header is not None:
-                    name, variant, needs = header
-                    deps = tuple((d.split(":")[0], d.split(":")[1] if ":" in d else None)
-                                 for d in (needs or "").split())
-                    key = (name, variant)
-                    if key in out:
-                        raise ValueError(f"GLSL helper {key} defined twice")
-                    out[key] = Helper(name, variant, deps, "\n".join(current).strip() + "\n")
+                    _add(out, *header, "\n".join(current).strip() + "\n")
                 header, current = m.groups(), []
             elif current is not None:
                 current.append(line)
     return out
+
+
+def _add(out: dict, name: str, variant: str | None, over: str | None, needs: str | None, text: str) -> None:
+    deps = tuple((d.split(":")[0], d.split(":")[1] if ":" in d else None) for d in (needs or "").split())
+    for fn in (over.split() if over else [None]):
+        key = (f"{name}_{fn}" if fn else name, variant)
+        if key in out:
+            raise ValueError(f"GLSL helper {key} defined twice")
+        body = text.replace("$F", fn) if fn else text
+        out[key] = Helper(key[0], variant, deps + (((fn, None),) if fn else ()), body)
 
 
 def lookup(name: str, t: Type | None) -> Helper:

@@ -67,42 +67,23 @@ float tg_perlin(vec3 p) {
         tg_perlin_x(ab + 1, bb + 1, f - vec3(0.0, 1.0, 1.0), s.x));
     return tg_perlin_lerp(s.z, y0, y1);
 }
-//! helper turbulence_perlin needs perlin
-// sum of noise(2^i f p) / (2^i f), i < octaves; frequency 0 gives 0 (as x / 0 does)
-float tg_turbulence_perlin(vec3 p, int octaves, float f, bool absolute) {
-    float sum = 0.0, amp = f == 0.0 ? 0.0 : 1.0 / f;
+//! helper turbulence over perlin value_noise needs div:float
+// turbulence's native loop, its IR's operations in order: sum of noise(2^i f p) / (2^i f), i < octaves
+float tg_turbulence_$F(vec3 p, int octaves, float f, bool absolute) {
+    float sum = 0.0, amp = tg_div(1.0, f);
     for (int i = 0; i < octaves; ++i) {
-        float n = tg_perlin(f * p);
+        float n = tg_$F(f * p);
         sum += amp * (absolute ? abs(n) : n);
         f *= 2.0; amp *= 0.5;
     }
     return sum;
 }
-//! helper turbulence_value needs value_noise
-float tg_turbulence_value(vec3 p, int octaves, float f, bool absolute) {
-    float sum = 0.0, amp = f == 0.0 ? 0.0 : 1.0 / f;
-    for (int i = 0; i < octaves; ++i) {
-        float n = tg_value_noise(f * p);
-        sum += amp * (absolute ? abs(n) : n);
-        f *= 2.0; amp *= 0.5;
-    }
-    return sum;
-}
-//! helper fbm_perlin needs perlin
-// sum of gain^i noise(lacunarity^i p), i < octaves
-float tg_fbm_perlin(vec3 p, int octaves, float lacunarity, float gain) {
+//! helper fbm over perlin value_noise
+// fbm's native loop: sum of gain^i noise(lacunarity^i p), i < octaves
+float tg_fbm_$F(vec3 p, int octaves, float lacunarity, float gain) {
     float sum = 0.0, amp = 1.0, f = 1.0;
     for (int i = 0; i < octaves; ++i) {
-        sum += amp * tg_perlin(f * p);
-        f *= lacunarity; amp *= gain;
-    }
-    return sum;
-}
-//! helper fbm_value needs value_noise
-float tg_fbm_value(vec3 p, int octaves, float lacunarity, float gain) {
-    float sum = 0.0, amp = 1.0, f = 1.0;
-    for (int i = 0; i < octaves; ++i) {
-        sum += amp * tg_value_noise(f * p);
+        sum += amp * tg_$F(f * p);
         f *= lacunarity; amp *= gain;
     }
     return sum;

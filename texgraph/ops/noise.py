@@ -25,12 +25,11 @@ lattice values and hashes cannot be reordered: they are identical everywhere.  T
 """
 from __future__ import annotations
 
-from typing import Callable
-
 import numpy as np
 
+from ..ir import Node, NodeBuilder
 from ..types import FLOAT, VEC3
-from .registry import PIECEWISE_CONSTANT, not_differentiable, op
+from .registry import PIECEWISE_CONSTANT, composite, not_differentiable, op
 
 F = "noise"
 MAX_OCTAVES = 16
@@ -53,9 +52,6 @@ PERMUTATION = np.array([
     138, 236, 205, 93, 222, 114, 67, 29, 24, 72, 243, 141, 128, 195, 78, 66, 215, 61, 156, 180,
 ], dtype=np.int64)
 _PERM2 = np.concatenate([PERMUTATION, PERMUTATION])
-
-Noise = Callable[[np.ndarray], np.ndarray]
-
 
 # ---------------------------------------------------------------- integer hashing
 def lattice(i: np.ndarray) -> np.ndarray:
@@ -234,39 +230,7 @@ def value_noise_gradient(p: np.ndarray) -> np.ndarray:
     return _value_dblend(wz0, wz1, kz, 2, y0, y1)[..., :3]
 
 
-BASES: dict[str, Noise] = {"perlin": perlin, "value": value_noise}
-BASIS_OPS = {"perlin": "perlin", "value": "value_noise"}  # each basis's op, for derivative rules
-
-
-# ---------------------------------------------------------------- sums of octaves
-def _scaled(s: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """A per-pixel (or uniform) scalar times a point."""
-    return s[..., None] * p
-
-
-def turbulence(p: np.ndarray, octaves: int, frequency, absolute: bool, noise: Noise) -> np.ndarray:
-    """Σ_{i<octaves} noise(2ⁱf·p)/(2ⁱf), with |noise| when ``absolute``; frequency 0 gives 0."""
-    dt = p.dtype.type
-    f = np.asarray(frequency, dtype=dt)
-    amp = np.where(f == 0, dt(0), dt(1) / np.where(f == 0, dt(1), f)).astype(dt)
-    total = np.zeros(np.broadcast_shapes(p.shape[:-1], f.shape), dtype=dt)
-    for _ in range(octaves):
-        n = noise(_scaled(f, p))
-        total = total + amp * (np.abs(n) if absolute else n)
-        f, amp = f * dt(2), amp * dt(0.5)
-    return total
-
-
-def fbm(p: np.ndarray, octaves: int, lacunarity, gain, noise: Noise) -> np.ndarray:
-    """Σ_{i<octaves} gainⁱ·noise(lacunarityⁱ·p)."""
-    dt = p.dtype.type
-    lac, g = np.asarray(lacunarity, dtype=dt), np.asarray(gain, dtype=dt)
-    f, amp = np.ones(lac.shape, dtype=dt), np.ones(g.shape, dtype=dt)
-    total = np.zeros(np.broadcast_shapes(p.shape[:-1], lac.shape, g.shape), dtype=dt)
-    for _ in range(octaves):
-        total = total + amp * noise(_scaled(f, p))
-        f, amp = f * lac, amp * g
-    return total
+BASIS_OPS = {"perlin": "perlin", "value": "value_noise"}  # each basis's op
 
 
 def check_octaves(attrs: dict) -> tuple[str, str] | None:
@@ -336,81 +300,67 @@ op("value_noise_gradient", "value_noise_gradient(p: vec3) -> vec3",
    derivative=not_differentiable(_SECOND))
 
 
-def _octaves_ir(d, p, frequency, amplitude, octaves: int, absolute: bool, basis: str, lacunarity, gain) -> int:
-    """The octave sum Σ amplitude·noise(frequency·p) as IR, each octave's frequency and amplitude
-    scaled by ``lacunarity`` and ``gain`` as the ops' own loops do (for derivative rules)."""
+def _octaves(b: NodeBuilder, p: int, frequency: int, amplitude: int, octaves: int, absolute: bool,
+             basis: str, lacunarity: int, gain: int) -> int:
+    """The octave sum Σ amplitude·noise(frequency·p), each octave's frequency and amplitude scaled
+    by ``lacunarity`` and ``gain``: fbm and turbulence are this sum."""
     total = None
     for _ in range(octaves):
-        n = d.op(BASIS_OPS[basis], (d.mul(frequency, p),), FLOAT)
+        n = b.op(BASIS_OPS[basis], (b.mul(frequency, p),), FLOAT)
         if absolute:
-            n = d.op("abs", (n,), FLOAT)
-        total = d.add(total, d.mul(amplitude, n))
-        frequency, amplitude = d.mul(frequency, lacunarity), d.mul(amplitude, gain)
+            n = b.op("abs", (n,), FLOAT)
+        total = b.add(total, b.mul(amplitude, n))
+        frequency, amplitude = b.mul(frequency, lacunarity), b.mul(amplitude, gain)
     return total
 
 
-def turbulence_ir(d, p: int, frequency: int, octaves: int, absolute: bool, basis: str) -> int:
-    """turbulence(p, ...) as IR: frequency f, amplitude 1/f (0 for f = 0, as x/0 is), doubling."""
-    return _octaves_ir(d, p, frequency, d.div(d.const(1.0), frequency), octaves, absolute, basis,
-                       d.const(2.0), d.const(0.5))
-
-
-def _turbulence(ev, p, frequency, *, octaves, kind, basis):
-    return turbulence(p, octaves, frequency, kind == "abs", BASES[basis])
+def _turbulence(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    """Frequency f, amplitude 1/f (0 for f = 0, texgraph's x / 0), doubling and halving."""
+    p, frequency = args
+    return _octaves(b, p, frequency, b.div(b.const(1.0), frequency), node.attr("octaves"),
+                    node.attr("kind") == "abs", node.attr("basis"), b.const(2.0), b.const(0.5))
 
 
 def _turbulence_glsl(g, node, args):
-    basis, kind = node.attr("basis"), node.attr("kind")
-    fn = g.helper(f"turbulence_{basis}", user="turbulence")
-    absolute = "true" if kind == "abs" else "false"
+    """The native lowering: one loop (``glsl/noise.glsl``), the expansion's operations in order."""
+    fn = g.helper(f"turbulence_{BASIS_OPS[node.attr('basis')]}", user="turbulence")
+    absolute = "true" if node.attr("kind") == "abs" else "false"
     return f"{fn}({args['p']}, {node.attr('octaves')}, {args['frequency']}, {absolute})"
 
 
-def _turbulence_d(d, node, dargs):
-    """The derivative of the octave sum written out as IR, each noise by its gradient; for
-    `kind: abs` sign(noise) times that (0 on a crease, where the noise is 0)."""
-    p, frequency = node.args
-    return d.derive(turbulence_ir(d, p, frequency, node.attr("octaves"), node.attr("kind") == "abs",
-                                  node.attr("basis")))
-
-
-op("turbulence",
-   "turbulence(p: P, octaves: const int = 4, kind: enum(signed|abs) = signed, "
-   "basis: enum(perlin|value) = perlin, frequency: float = 1.0) -> float",
-   f"""Perlin's 1/f sum (Perlin 1985) of noise over `octaves` doublings of frequency.
+composite("turbulence",
+          "turbulence(p: P, octaves: const int = 4, kind: enum(signed|abs) = signed, "
+          "basis: enum(perlin|value) = perlin, frequency: float = 1.0) -> float",
+          f"""Perlin's 1/f sum (Perlin 1985) of noise over `octaves` doublings of frequency.
 
 `turb(p) = Σ_{{i<octaves}} noise(2ⁱf·p) / (2ⁱf)` with f = `frequency` and noise = `basis`; `kind: abs`
 sums `|noise|` instead (Perlin's turbulence, whose creases make marble veins). The amplitude is the
 reciprocal of each octave's frequency, so the sum scales as 1/f; `frequency: 0` gives 0.
-`octaves` is 1 to {MAX_OCTAVES}.
+`octaves` is 1 to {MAX_OCTAVES}. The derivative of `kind: abs` is sign(noise) times the noise's (0
+on a crease, where the noise is 0).
 
 Accuracy: with f = 1 the octaves' points scale exactly, so at a float32 point the sum is within
 2·E + 2·2⁻²⁴ per octave of float64, E the basis's bound (550·2⁻²⁴ Perlin, 52·2⁻²⁴ value); a point
 computed in float32 adds `octaves` times the basis's Lipschitz constant times its error.""",
-   numpy=_turbulence, glsl=_turbulence_glsl, family=F, accuracy="noise", check_attrs=check_octaves,
-   derivative=_turbulence_d)
+          build=_turbulence, glsl=_turbulence_glsl, family=F, accuracy="noise", check_attrs=check_octaves)
 
 
-def _fbm(ev, p, lacunarity, gain, *, octaves, basis):
-    return fbm(p, octaves, lacunarity, gain, BASES[basis])
+def _fbm(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    p, lacunarity, gain = args
+    return _octaves(b, p, b.const(1.0), b.const(1.0), node.attr("octaves"), False, node.attr("basis"),
+                    lacunarity, gain)
 
 
 def _fbm_glsl(g, node, args):
-    fn = g.helper(f"fbm_{node.attr('basis')}", user="fbm")
+    """The native lowering: one loop (``glsl/noise.glsl``), the expansion's operations in order."""
+    fn = g.helper(f"fbm_{BASIS_OPS[node.attr('basis')]}", user="fbm")
     return f"{fn}({args['p']}, {node.attr('octaves')}, {args['lacunarity']}, {args['gain']})"
 
 
-def _fbm_d(d, node, dargs):
-    """The derivative of the octave sum written out as IR (so also along a varying lacunarity or gain)."""
-    p, lacunarity, gain = node.args
-    return d.derive(_octaves_ir(d, p, d.const(1.0), d.const(1.0), node.attr("octaves"), False,
-                                node.attr("basis"), lacunarity, gain))
-
-
-op("fbm",
-   "fbm(p: P, octaves: const int = 6, lacunarity: float = 2.0, gain: float = 0.5, "
-   "basis: enum(perlin|value) = perlin) -> float",
-   f"""Fractional Brownian motion: `Σ_{{i<octaves}} gainⁱ · noise(lacunarityⁱ · p)`.
+composite("fbm",
+          "fbm(p: P, octaves: const int = 6, lacunarity: float = 2.0, gain: float = 0.5, "
+          "basis: enum(perlin|value) = perlin) -> float",
+          f"""Fractional Brownian motion: `Σ_{{i<octaves}} gainⁱ · noise(lacunarityⁱ · p)`.
 
 noise = `basis`. With the defaults each octave doubles the frequency and halves the amplitude.
 `octaves` is 1 to {MAX_OCTAVES}.
@@ -419,5 +369,4 @@ Accuracy: with a power-of-two lacunarity the octaves' points scale exactly, so a
 the sum is within Σ gainⁱ·E + 2·2⁻²⁴ per octave of float64, E the basis's bound (550·2⁻²⁴ Perlin,
 52·2⁻²⁴ value); a point computed in float32 adds Σ (gain·lacunarity)ⁱ times the basis's Lipschitz
 constant times its error.""",
-   numpy=_fbm, glsl=_fbm_glsl, family=F, accuracy="noise", check_attrs=check_octaves,
-   derivative=_fbm_d)
+          build=_fbm, glsl=_fbm_glsl, family=F, accuracy="noise", check_attrs=check_octaves)

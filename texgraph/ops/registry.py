@@ -96,10 +96,13 @@ class OpDef:
     """One op: what the resolver, both backends, the docs and the tests need to know about it.
 
     A *primitive* has ``numpy``, ``glsl`` and ``derivative``: each backend implements it, and the
-    derive pass applies its rule.  A *composite* has ``build`` only: a function that writes the
-    op as IR from other ops (see :func:`composite`); the expand pass replaces each of its nodes by
-    what ``build`` makes, so its numpy, GLSL and derivative follow from those ops and are never
-    written again."""
+    derive pass applies its rule.  A *composite* has ``build``: a function that writes the op as
+    IR from other ops (see :func:`composite`); the expand pass replaces each of its nodes by what
+    ``build`` makes, so its numpy and derivative follow from those ops and are never written
+    again.  A composite may keep ``glsl`` (and ``helpers``) as a *native lowering*: a faster GLSL
+    form of the same operations in the same order (a loop for unrolled octaves).  Such a composite
+    stays one node; the interpreter evaluates it and the derive pass differentiates it through its
+    expansion (texgraph/ops/composite.py), and the cross-check holds the lowering to that."""
 
     name: str
     signature: str
@@ -228,14 +231,18 @@ def op(name: str, signature: str, doc: str, *, numpy: Callable[..., Any], glsl: 
 
 
 def composite(name: str, signature: str, doc: str, *, build: Callable[..., int], family: str,
-              **kw: Any) -> OpDef:
+              glsl: str | Callable[..., str] | None = None, **kw: Any) -> OpDef:
     """Declare a composite op: ``build(b, node, args)`` writes it as IR from other ops (primitives
-    or composites) and returns the id of its result, of ``node.type``.  It has no numpy, GLSL or
-    derivative of its own: those of the ops it builds apply (texgraph/passes/expand.py)."""
-    for own in ("numpy", "glsl", "derivative", "helpers"):
+    or composites) and returns the id of its result, of ``node.type``.  It has no numpy or
+    derivative of its own: those of the ops it builds apply (texgraph/passes/expand.py).
+    ``glsl`` (with ``helpers``) is an optional native GLSL lowering of the same operations, as a
+    primitive's GLSL is given; the cross-check compares it against the expansion."""
+    for own in ("numpy", "derivative"):
         if own in kw:
             raise ValueError(f"composite {name}: '{own}' follows from its IR and is not given")
-    return op(name, signature, doc, numpy=None, glsl=None, family=family, build=build, **kw)
+    if kw.get("helpers") and glsl is None:
+        raise ValueError(f"composite {name}: helpers belong to a native GLSL lowering, and it has none")
+    return op(name, signature, doc, numpy=None, glsl=glsl, family=family, build=build, **kw)
 
 
 def get(name: str) -> OpDef:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from ..diagnostics import CompileError, Diagnostic
 from ..ir import Graph, Node, NodeBuilder
+from ..ops.composite import expand_node
 from ..ops.registry import PIECEWISE_CONSTANT, DerivativeError, get
 from ..types import Type, float_type
 
@@ -96,12 +97,13 @@ class Builder(NodeBuilder):
         # A hidden op stands for part of what the user wrote (perlin's gradient for perlin): its
         # span is that expression's.
         what = "this expression" if opdef.hidden else f"'{node.op}'"
-        if opdef.derivative is None:
+        rule = _through_expansion if opdef.is_composite else opdef.derivative
+        if rule is None:
             raise CompileError(Diagnostic(f"cannot differentiate {what}: '{node.op}' has no derivative rule",
                                           node.span, hint="docs/derivatives.md lists the ops and their rules"))
         outer, self.span = self.span, node.span
         try:
-            out = opdef.derivative(self, node, dargs)
+            out = rule(self, node, dargs)
         except DerivativeError as e:
             raise CompileError(Diagnostic(f"cannot differentiate {what}: {e}", node.span)) from None
         finally:
@@ -110,6 +112,12 @@ class Builder(NodeBuilder):
             t = self.type(out)
             assert t.is_float and t.width == node.type.width, (node.op, t, node.type)
         return out
+
+
+def _through_expansion(d: Builder, node: Node, dargs: list[int | None]) -> int | None:
+    """The derivative of a composite kept whole for its native GLSL: that of its expansion, built
+    beside it (the value keeps the native lowering; the derivative reads the expansion's nodes)."""
+    return d.derive(expand_node(d.graph, node, node.args))
 
 
 def _lower(node: Node, arg: int, builders: dict[str, Builder]) -> int:
