@@ -20,6 +20,7 @@ from .oracle import Finding
 
 ANSWER_S = 10.0
 INTERNAL_ERROR = -32603
+LOG_PREFIX = "texgraph lsp:"  # how the server's log records begin (texgraph.lsp.server.run)
 REFUSAL = "pygls.exceptions.JsonRpc"  # the exceptions a handler raises to answer with an error
 REQUESTS = ("textDocument/hover", "textDocument/completion", "textDocument/definition", "textDocument/references",
             "textDocument/documentSymbol", "textDocument/formatting", "textDocument/prepareRename",
@@ -174,7 +175,9 @@ def session(server: LspServer, text: str, rng: random.Random, edits: int = 3, re
     log = b"".join(server.stderr).decode("utf-8", "replace")
     server.stderr.clear()
     for tail in log.split("Traceback (most recent call last)")[1:]:
-        last = tail.strip().splitlines()[-1][:200]
+        # The exception's line: the last one neither indented nor the next log record's.
+        lines = [x for x in tail.splitlines() if x.strip() and not x[0].isspace() and not x.startswith(LOG_PREFIX)]
+        last = (lines[-1] if lines else "?")[:200]
         if not last.startswith(REFUSAL):  # a deliberate error response, which pygls logs too
             findings.append(Finding("traceback", "lsp", last, tail[-3000:]))
     return findings

@@ -94,6 +94,18 @@ def replace_token(draw: st.DrawFn, text: str) -> str:
     return _splice(text, span, new)
 
 
+def rename(draw: st.DrawFn, text: str) -> str:
+    """One identifier renamed everywhere it occurs (so the program still resolves) to a name that
+    looks like a GLSL helper's, a long one, or one with an odd prefix."""
+    names = sorted(set(re.findall(r"(?:let|texture|fn|output|param|material|object)\s+([A-Za-z_]\w*)", text)))
+    if not names:
+        return text
+    old = draw(st.sampled_from(names))
+    new = draw(st.one_of(st.sampled_from(HELPER_LIKE + ("tg_" + old, "_", "__", "gl_x", "tg_tex_" + old)),
+                         st.integers(100, 5000).map(lambda n: "r" * n)))
+    return re.sub(rf"\b{old}\b", new, text)
+
+
 def swap_subtrees(draw: st.DrawFn, text: str) -> str:
     spans = subtrees(text)
     a, b = _pick(draw, spans), _pick(draw, spans)
@@ -161,7 +173,7 @@ def truncate(draw: st.DrawFn, text: str) -> str:
     return text[:draw(st.integers(0, len(text)))]
 
 
-MUTATIONS: tuple[Mutation, ...] = (delete_token, duplicate_token, swap_tokens, replace_token, replace_token,
+MUTATIONS: tuple[Mutation, ...] = (delete_token, duplicate_token, swap_tokens, replace_token, replace_token, rename,
                                    swap_subtrees, duplicate_subtree, generated_subtree, generated_subtree,
                                    deep_nesting, many_declarations, insert_text, delete_range, line_endings,
                                    truncate)
