@@ -10,7 +10,7 @@ anisotropic.
 
 Each setting is rendered on the interpreter (``textures.sample``, float32) and on GL (the explicit
 GLSL path, and the GL sampler for the hardware rows: ``backends.gltextures.upload``/``apply_sampler`` with
-the ``tg_tex_hw_2d`` helper).  The GL frame computes the mapping and its derivatives in the
+the ``tg_texture_hw_2d`` helper).  The GL frame computes the mapping and its derivatives in the
 fragment shader, as a compiled graph would, so a GL frame is one draw plus ``glFinish``.
 
 The reference is the pixel's box filter of the texture: the mean of n×n stratified, jittered
@@ -362,8 +362,8 @@ box footprint, so they converge to the reference where their footprint model is 
 **Time.** One frame at {size}×{size}, measured on the `{timed}` texture: on the interpreter,
 `textures.sample` in float32 with the frame's coordinates and derivatives (CPU time, median of
 {cpu_runs}); on GL, one draw of a fragment shader that computes the mapping and its derivatives
-and samples through the explicit GLSL helper (`tg_tex_sample_2d`) or, for the GL sampler rows,
-`textureGrad` with `backends.gltextures.apply_sampler`'s state (`tg_tex_hw_2d`), plus `glFinish` (wall
+and samples through the explicit GLSL helper (`tg_texture_sample_2d`) or, for the GL sampler rows,
+`textureGrad` with `backends.gltextures.apply_sampler`'s state (`tg_texture_hw_2d`), plus `glFinish` (wall
 time, median of {gl_runs}, after a warm-up draw that compiles the shader). Ratios divide by the
 `nearest` row of the same run. The hardware sampler has no interpreter path (the language does
 not reach it either), so those rows have GL numbers only.

@@ -407,7 +407,7 @@ def test_derivatives_are_built_only_where_asked():
     assert not any("gradient" in n.op for n in g.nodes)
     program = generate(g, "glsl330", standalone=True)
     assert program.outputs == {"a": ["position"], "b": ["uv_dx"]}  # d(uv.x * 3) = uv_dx.x * 3
-    assert "tg_uv_dx" in program.code and "tg_uv_dy" not in program.code and "tg_position_dx" not in program.code
+    assert "tg_in_uv_dx =" in program.code and "tg_in_uv_dy" not in program.code and "tg_in_position_dx" not in program.code
     m = manifest.build(g, program, standalone=True)
     assert [i["name"] for i in m["inputs"]] == ["position", "uv_dx"]
     assert all(i["description"] for i in m["inputs"])

@@ -47,8 +47,8 @@ def test_hardware_sample_emits_the_gl_sampler_helper_and_its_own_uniform(tmp_pat
     # one uniform per distinct state (a and c share one), numbered by first use; the explicit one
     assert "uniform sampler2D tg_tex_t;\nuniform sampler2D tg_texhw0_t;\nuniform sampler2D tg_texhw1_t;\n" in code
     assert "tg_texhw2_t" not in code
-    assert code.count("tg_tex_hw_2d(tg_texhw0_t,") == 2 and "tg_tex_hw_2d(tg_texhw1_t," in code
-    assert "tg_tex_sample_2d(tg_tex_t," in code
+    assert code.count("tg_texture_hw_2d(tg_texhw0_t,") == 2 and "tg_texture_hw_2d(tg_texhw1_t," in code
+    assert "tg_texture_sample_2d(tg_tex_t," in code
     slots = glsl.Emitter(g).slots()
     assert [(s.glsl_name, s.hardware.filter if s.hardware else None) for s in slots] == [
         ("tg_tex_t", None), ("tg_texhw0_t", "bilinear"), ("tg_texhw1_t", "nearest")]

@@ -264,7 +264,7 @@ def test_the_room_loads_and_its_glsl_validates():
     assert tex.kind == "cube" and tex.levels[0].shape == (6, 64, 64, 3) and tex.level_count == 7
     graph = room_graph()
     code = glsl.generate(graph, "glsl330", standalone=True).code
-    assert "uniform sampler2DArray tg_tex_room;" in code and "tg_tex_sample_cube(" in code
+    assert "uniform sampler2DArray tg_tex_room;" in code and "tg_texture_sample_cube(" in code
     validate_glsl(graph)
 
 

@@ -16,27 +16,20 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
-from .backends.glsl import Emitter, GlslProgram, function_name
+from .backends.glsl import DIALECTS, Emitter, GlslProgram, function_name
+from .glsl import names
 from .inputs import ALL_INPUTS
 from .ir import Graph
 from .types import Type
 
-PARAMS_BLOCK = {"name": "TgParams", "set": 0, "binding": 0}
-# Names the standalone shader's main() uses (texgraph/backends/glsl.py, _main).
-RESOLUTION = {"glsl_name": "tg_resolution", "glsl_type": "vec2"}
-BAKE_BLOCK = {"name": "TgBake", "set": 0, "binding": 1}
+
+def _block(b: names.Block) -> dict[str, Any]:
+    return {"name": b.name, "set": b.set, "binding": b.binding}
 
 
 def std140_layout(types: list[Type]) -> tuple[list[int], int]:
     """Byte offsets of ``types`` as consecutive members of a std140 block, and where the last ends."""
-    offsets, end = [], 0
-    for t in types:
-        size = 4 * t.width
-        align = 4 if t.width == 1 else 8 if t.width == 2 else 16
-        offset = -(-end // align) * align
-        offsets.append(offset)
-        end = offset + size
-    return offsets, end
+    return names.std140_layout([t.width for t in types])
 
 
 def _json_value(values: tuple, t: Type) -> Any:
@@ -47,24 +40,25 @@ def _json_value(values: tuple, t: Type) -> Any:
 def build(graph: Graph, program: GlslProgram, standalone: bool = False) -> dict[str, Any]:
     """The manifest of ``program``, generated from ``graph`` (both for the same outputs)."""
     target = program.target
-    names = Emitter(graph, target)
+    bindings = DIALECTS[target].uses_bindings()
+    emitter = Emitter(graph, target)
     params = [graph.params[p] for p in graph.used_params()]
     uniforms = []
     for p in params:
-        u = {"name": p.name, "glsl_name": names.param_name(p.name), "type": p.type.name,
+        u = {"name": p.name, "glsl_name": emitter.param_name(p.name), "type": p.type.name,
              "glsl_type": p.type.glsl, "default": _json_value(p.default, p.type),
              "range": list(p.range) if p.range else None}
         uniforms.append(u)
     manifest: dict[str, Any] = {"texgraph": __version__, "target": target,
                                 "source": Path(graph.source).name if graph.source else "<input>"}
-    if target == "glsl450" and params:
+    if bindings and params:
         offsets, size = std140_layout([p.type for p in params])
         for u, off in zip(uniforms, offsets):
-            u.update(set=PARAMS_BLOCK["set"], binding=PARAMS_BLOCK["binding"], offset=off)
-        manifest["uniform_block"] = {**PARAMS_BLOCK, "layout": "std140", "size": size}
+            u.update(set=names.PARAMS_BLOCK.set, binding=names.PARAMS_BLOCK.binding, offset=off)
+        manifest["uniform_block"] = {**_block(names.PARAMS_BLOCK), "layout": "std140", "size": size}
     manifest["uniforms"] = uniforms
     samplers = []
-    for slot in names.slots():
+    for slot in emitter.slots():
         info = graph.textures[slot.texture]
         tex = info.texture
         sampler = {"name": slot.texture, "glsl_name": slot.glsl_name, "glsl_type": slot.glsl_type,
@@ -76,7 +70,7 @@ def build(graph: Graph, program: GlslProgram, standalone: bool = False) -> dict[
             hw = slot.hardware
             sampler["hardware"] = {"filter": hw.filter, "mip": hw.mip, "wrap": list(hw.wrap),
                                    "anisotropy": hw.anisotropy, "border": list(hw.border)}
-        if target == "glsl450":
+        if bindings:
             sampler.update(set=0, binding=slot.binding)
         samplers.append(sampler)
     manifest["samplers"] = samplers
@@ -90,13 +84,13 @@ def build(graph: Graph, program: GlslProgram, standalone: bool = False) -> dict[
     if program.helpers:
         manifest["helpers"] = {h: list(users) for h, users in program.helpers.items()}
     if standalone:
-        resolution = dict(RESOLUTION)
-        if target == "glsl450":
-            resolution.update(set=BAKE_BLOCK["set"], binding=BAKE_BLOCK["binding"], block=BAKE_BLOCK["name"],
-                              offset=0)
+        resolution = {"glsl_name": names.RESOLUTION, "glsl_type": "vec2"}
+        if bindings:
+            b = names.BAKE_BLOCK
+            resolution.update(set=b.set, binding=b.binding, block=b.name, offset=0)
         manifest["standalone"] = {
             "resolution": resolution,
-            "fragment_outputs": [{"output": name, "glsl_name": f"tg_frag_{name}", "location": i,
+            "fragment_outputs": [{"output": name, "glsl_name": names.fragment(name), "location": i,
                                   "glsl_type": "vec4"} for i, name in enumerate(program.outputs)]}
     return manifest
 

@@ -55,9 +55,9 @@ layout(location = 1) out vec4 tg_frag_gl_FragCoord;
 layout(location = 2) out vec4 tg_frag_tg_out_layout;
 
 void main() {
-    vec2 tg_uv = gl_FragCoord.xy / tg_resolution;
-    vec3 tg_position = vec3(tg_uv, 0.0);
-    tg_frag_layout = vec4(tg_out_layout(tg_position), 1.0);
-    tg_frag_gl_FragCoord = vec4(tg_out_gl_FragCoord(tg_position), 0.0, 1.0);
+    vec2 tg_in_uv = gl_FragCoord.xy / tg_resolution;
+    vec3 tg_in_position = vec3(tg_in_uv, 0.0);
+    tg_frag_layout = vec4(tg_out_layout(tg_in_position), 1.0);
+    tg_frag_gl_FragCoord = vec4(tg_out_gl_FragCoord(tg_in_position), 0.0, 1.0);
     tg_frag_tg_out_layout = vec4(tg_out_tg_out_layout(), 0.0, 0.0, 1.0);
 }

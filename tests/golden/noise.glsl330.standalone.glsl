@@ -219,9 +219,9 @@ layout(location = 1) out vec4 tg_frag_albedo;
 layout(location = 2) out vec4 tg_frag_rings;
 
 void main() {
-    vec2 tg_uv = gl_FragCoord.xy / tg_resolution;
-    vec3 tg_position = vec3(tg_uv, 0.0);
-    tg_frag_height = vec4(tg_out_height(tg_position), 0.0, 0.0, 1.0);
-    tg_frag_albedo = vec4(tg_out_albedo(tg_position), 1.0);
-    tg_frag_rings = vec4(tg_out_rings(tg_position), 0.0, 0.0, 1.0);
+    vec2 tg_in_uv = gl_FragCoord.xy / tg_resolution;
+    vec3 tg_in_position = vec3(tg_in_uv, 0.0);
+    tg_frag_height = vec4(tg_out_height(tg_in_position), 0.0, 0.0, 1.0);
+    tg_frag_albedo = vec4(tg_out_albedo(tg_in_position), 1.0);
+    tg_frag_rings = vec4(tg_out_rings(tg_in_position), 0.0, 0.0, 1.0);
 }

@@ -285,8 +285,8 @@ layout(std140, set = 0, binding = 1) uniform TgBake {
 layout(location = 0) out vec4 tg_frag_color;
 
 void main() {
-    vec2 tg_uv = gl_FragCoord.xy / tg_resolution;
-    vec3 tg_position = vec3(tg_uv, 0.0);
-    float tg_aspect = tg_resolution.x / tg_resolution.y;
-    tg_frag_color = vec4(tg_out_color(tg_uv, tg_aspect), 1.0);
+    vec2 tg_in_uv = gl_FragCoord.xy / tg_resolution;
+    vec3 tg_in_position = vec3(tg_in_uv, 0.0);
+    float tg_in_aspect = tg_resolution.x / tg_resolution.y;
+    tg_frag_color = vec4(tg_out_color(tg_in_uv, tg_in_aspect), 1.0);
 }

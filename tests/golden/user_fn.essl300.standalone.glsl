@@ -61,8 +61,8 @@ layout(location = 0) out vec4 tg_frag_mask;
 layout(location = 1) out vec4 tg_frag_bands;
 
 void main() {
-    vec2 tg_uv = gl_FragCoord.xy / tg_resolution;
-    vec3 tg_position = vec3(tg_uv, 0.0);
-    tg_frag_mask = vec4(tg_out_mask(tg_uv, tg_position), 0.0, 0.0, 1.0);
-    tg_frag_bands = vec4(tg_out_bands(tg_uv), 0.0, 0.0, 1.0);
+    vec2 tg_in_uv = gl_FragCoord.xy / tg_resolution;
+    vec3 tg_in_position = vec3(tg_in_uv, 0.0);
+    tg_frag_mask = vec4(tg_out_mask(tg_in_uv, tg_in_position), 0.0, 0.0, 1.0);
+    tg_frag_bands = vec4(tg_out_bands(tg_in_uv), 0.0, 0.0, 1.0);
 }

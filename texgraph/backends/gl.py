@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..diagnostics import CompileError, Diagnostic
+from ..glsl import names
 from ..inputs import MESH_INPUTS
 from ..ir import Graph
 from ..passes import effects
@@ -101,8 +102,8 @@ class Prepared:
         try:
             for name, p in graph.params.items():
                 if name in graph.used_params():
-                    _set_uniform(prog.program, f"tg_p_{name}", (params or {}).get(name, p.default))
-            _set_uniform(prog.program, "tg_resolution", (float(width), float(height)))
+                    _set_uniform(prog.program, names.param(name), (params or {}).get(name, p.default))
+            _set_uniform(prog.program, names.RESOLUTION, (float(width), float(height)))
             # One unit per sampler uniform.  A texture is uploaded once per layout (a cube map's
             # hardware path is a GL cube map, its explicit path a 2D array); a hardware uniform also
             # binds a sampler object with its state, so one texture can be read several ways.

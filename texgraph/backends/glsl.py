@@ -1,9 +1,11 @@
 """The GLSL backend: one function per output, the uniforms and helpers they reach, and a manifest.
 
-Targets: ``glsl330`` (desktop GL 3.3), ``glsl450`` (Vulkan GLSL: a std140 uniform block with set and
-binding) and ``essl300`` (WebGL 2 / GLES 3.0).  Every source identifier is mangled into a reserved
-prefix (``tg_p_`` params, ``tg_in_`` inputs, ``tg_out_`` output functions, ``tg_`` helpers; locals
-are ``t<N>``), so no name can collide with GLSL or inject code.  Output is deterministic.
+One emitter writes every target; a target is a small :class:`Dialect` subclass that says only
+what differs: ``glsl330`` (desktop GL 3.3), ``glsl450`` (Vulkan GLSL: a std140 uniform block, sets
+and bindings) and ``essl300`` (WebGL 2 / GLES 3.0: ``#version 300 es`` and default precisions).
+Every identifier comes from :mod:`texgraph.glsl.names` (source names mangled into ``tg_<kind>_``,
+helpers ``tg_<helper>``, locals ``t<N>``), so no name can collide with GLSL or another generated
+name, or inject code.  Output is deterministic.
 """
 from __future__ import annotations
 
@@ -14,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__, glsl as helpers_lib
+from ..glsl import names
 from ..inputs import ALL_INPUTS, BAKE_ALIASES, BAKE_CONSTANTS, MESH_INPUTS
 from ..ir import Graph, Node, TextureRef
 from ..ops.image import hardware_sampler
@@ -22,14 +25,7 @@ from ..textures import glsl as texglsl
 from ..textures.sampling import Sampler
 from ..types import BY_NAME, Type
 
-TARGETS = ("glsl330", "glsl450", "essl300")
-SAMPLER_BINDING = 2  # glsl450: the first sampler's binding in set 0 (0 is TgParams, 1 TgBake)
-_VERSION = {"glsl330": "#version 330 core", "glsl450": "#version 450", "essl300": "#version 300 es"}
-
-
-def function_name(output: str) -> str:
-    """The GLSL function that computes ``output``."""
-    return f"tg_out_{output}"
+function_name = names.function  # (the manifest and hosts call it by this name)
 
 
 def float_literal(v: float) -> str:
@@ -78,6 +74,7 @@ class Emitter:
             raise ValueError(f"unknown GLSL target {target!r}")
         self.graph = graph
         self.target = target
+        self.dialect = DIALECTS[target]
         self._helpers: dict[tuple[str, str | None], str] = {}  # (name, type) -> text, in order
         self.included_by: dict[str, list[str]] = {}  # helper name -> ops that pulled it in
         self._states: dict[str, list[Sampler]] | None = None  # texture -> its hardware states
@@ -96,20 +93,20 @@ class Emitter:
         return f"{t.glsl}({', '.join(parts)})"
 
     def input_name(self, name: str) -> str:
-        return f"tg_in_{name}"
+        return names.input(name)
 
     def param_name(self, name: str) -> str:
-        return f"tg_p_{name}"
+        return names.param(name)
 
     def texture_name(self, name: str) -> str:
         """The sampler uniform of texture ``name``."""
-        return f"tg_tex_{name}"
+        return names.texture(name)
 
     def hardware_texture_name(self, name: str, sampler: Sampler) -> str:
         """The sampler uniform through which texture ``name`` is read with the GL sampler state
         ``sampler``: one per distinct state of a texture, numbered in the order the graph's nodes
-        first use them (``tg_texhw`` cannot be the start of an explicit ``tg_tex_`` name)."""
-        return f"tg_texhw{self._hardware_states(name).index(sampler)}_{name}"
+        first use them."""
+        return names.hardware_texture(name, self._hardware_states(name).index(sampler))
 
     def _hardware_states(self, name: str) -> list[Sampler]:
         if self._states is None:  # once per emitter: the graph does not change while it emits
@@ -131,10 +128,10 @@ class Emitter:
             readers = [n for n in self.graph.nodes if isinstance(n.attr("tex"), TextureRef) and n.attr("tex").name == t]
             if any(n.op != "sample" or hardware_sampler(n) is None for n in readers):
                 out.append(SamplerSlot(t, self.texture_name(t), texglsl.SAMPLER_TYPE[kind],
-                                       SAMPLER_BINDING + len(out), None))
+                                       names.FIRST_SAMPLER_BINDING + len(out), None))
             for hw in self._hardware_states(t):
                 out.append(SamplerSlot(t, self.hardware_texture_name(t, hw), texglsl.HARDWARE_SAMPLER_TYPE[kind],
-                                       SAMPLER_BINDING + len(out), hw))
+                                       names.FIRST_SAMPLER_BINDING + len(out), hw))
         return out
 
     def samplers(self) -> list[tuple[str, str, int]]:
@@ -200,15 +197,10 @@ class Emitter:
         return text, inputs
 
     def uniforms(self) -> str:
-        used = self.graph.used_params()
-        ps = [self.graph.params[p] for p in used]
-        if self.target == "glsl450":
-            members = "".join(f"    {p.type.glsl} {self.param_name(p.name)};\n" for p in ps)
-            block = f"layout(std140, set = 0, binding = 0) uniform TgParams {{\n{members}}};\n" if ps else ""
-            return block + "".join(f"layout(set = 0, binding = {s.binding}) uniform {s.glsl_type} {s.glsl_name};\n"
-                                   for s in self.slots())
-        return "".join(f"uniform {p.type.glsl} {self.param_name(p.name)};\n" for p in ps) + \
-            "".join(f"uniform {s.glsl_type} {s.glsl_name};\n" for s in self.slots())
+        """The declarations of the params the graph reads and of its sampler uniforms."""
+        params = [(p.type.glsl, self.param_name(p.name)) for p in map(self.graph.params.get, self.graph.used_params())]
+        return self.dialect.declare_params(params) + \
+            "".join(self.dialect.declare_sampler(s.glsl_type, s.glsl_name, s.binding) for s in self.slots())
 
 
 @dataclass
@@ -221,9 +213,90 @@ class GlslProgram:
     helpers: dict[str, list[str]]  # helper -> ops that need it
 
 
+class Dialect:
+    """What one GLSL target writes differently; the base is desktop GLSL 3.30.  A new GLSL-like
+    target overrides these and nothing else (docs/architecture.md)."""
+
+    name = "glsl330"
+    version = "#version 330 core"
+
+    def standalone_prelude(self) -> list[str]:
+        """Lines a complete shader needs after its #version (default precisions)."""
+        return []
+
+    def function_prelude(self, sampler_types: list[str]) -> list[str]:
+        """Declarations the functions need before the uniforms, given the sampler types used."""
+        return []
+
+    def declare_params(self, params: list[tuple[str, str]]) -> str:
+        """The declarations of the params, ``(GLSL type, GLSL name)`` each, in order."""
+        return "".join(f"uniform {t} {n};\n" for t, n in params)
+
+    def declare_sampler(self, glsl_type: str, name: str, binding: int) -> str:
+        return f"uniform {glsl_type} {name};\n"
+
+    def declare_resolution(self) -> str:
+        return f"uniform vec2 {names.RESOLUTION};"
+
+    def declare_gbuffer(self, name: str, index: int) -> str:
+        """The sampler of the renderer input ``name``, the ``index``-th of the mesh pass's."""
+        return f"uniform sampler2D {names.gbuffer(name)};"
+
+    def uses_bindings(self) -> bool:
+        """Whether resources carry descriptor sets and bindings (the manifest lists them)."""
+        return False
+
+
+class Essl300(Dialect):
+    """WebGL 2 / OpenGL ES 3.0: ES's version line, and the precisions ES leaves undeclared."""
+
+    name = "essl300"
+    version = "#version 300 es"
+
+    def standalone_prelude(self) -> list[str]:
+        return ["precision highp float;\nprecision highp int;"]
+
+    def function_prelude(self, sampler_types: list[str]) -> list[str]:
+        # ES gives 3D and array samplers no default precision.
+        return [texglsl.ESSL_PRECISION] if any(t != "sampler2D" for t in sampler_types) else []
+
+
+class Glsl450(Dialect):
+    """Vulkan GLSL: params in a std140 block, every resource with a set and a binding
+    (:mod:`texgraph.glsl.names` holds the layout)."""
+
+    name = "glsl450"
+    version = "#version 450"
+
+    def declare_params(self, params: list[tuple[str, str]]) -> str:
+        if not params:
+            return ""
+        b = names.PARAMS_BLOCK
+        members = "".join(f"    {t} {n};\n" for t, n in params)
+        return f"layout(std140, set = {b.set}, binding = {b.binding}) uniform {b.name} {{\n{members}}};\n"
+
+    def declare_sampler(self, glsl_type: str, name: str, binding: int) -> str:
+        return f"layout(set = 0, binding = {binding}) uniform {glsl_type} {name};\n"
+
+    def declare_resolution(self) -> str:
+        b = names.BAKE_BLOCK
+        return f"layout(std140, set = {b.set}, binding = {b.binding}) uniform {b.name} {{\n    vec2 {names.RESOLUTION};\n}};"
+
+    def declare_gbuffer(self, name: str, index: int) -> str:
+        return f"layout(set = {names.GBUFFER_SET}, binding = {index}) uniform sampler2D {names.gbuffer(name)};"
+
+    def uses_bindings(self) -> bool:
+        return True
+
+
+DIALECTS: dict[str, Dialect] = {d.name: d for d in (Dialect(), Glsl450(), Essl300())}
+TARGETS = tuple(DIALECTS)
+
+
 def generate(graph: Graph, target: str = "glsl330", standalone: bool = False) -> GlslProgram:
     """GLSL for every output of ``graph`` (already optimised and pruned)."""
     em = Emitter(graph, target)
+    dialect = em.dialect
     functions = []
     outputs: dict[str, list[str]] = {}
     for name in graph.outputs:
@@ -239,78 +312,67 @@ def generate(graph: Graph, target: str = "glsl330", standalone: bool = False) ->
         head.append(f"// {t.glsl} {function_name(name)}({args})  // output '{name}': {t}")
     parts = []
     if standalone:
-        parts.append(_VERSION[target])
-        if target == "essl300":
-            parts.append("precision highp float;\nprecision highp int;")
+        parts.append(dialect.version)
+        parts.extend(dialect.standalone_prelude())
     parts.append("\n".join(head))
-    if target == "essl300" and any(st != "sampler2D" for _, st, _ in em.samplers()):
-        parts.append(texglsl.ESSL_PRECISION)  # ESSL gives 3D and array samplers no default precision
+    parts.extend(dialect.function_prelude([st for _, st, _ in em.samplers()]))
     uniforms = em.uniforms()
     if uniforms:
         parts.append(uniforms.rstrip("\n"))
     parts.extend(t.rstrip("\n") for t in em._helpers.values())
     parts.extend(f.rstrip("\n") for f in functions)
     if standalone:
-        parts.append(_main(graph, target, outputs))
+        parts.append(_main(graph, dialect, outputs))
     return GlslProgram("\n\n".join(parts) + "\n", target, outputs, em.included_by)
 
 
 # The derivative seeds of the bake (texgraph/inputs.py), declared only where a function takes them.
 _BAKE_SEEDS = {
-    "uv_dx": "vec2 tg_uv_dx = vec2(1.0 / tg_resolution.x, 0.0);",
-    "uv_dy": "vec2 tg_uv_dy = vec2(0.0, 1.0 / tg_resolution.y);",
-    "position_dx": "vec3 tg_position_dx = vec3(1.0 / tg_resolution.x, 0.0, 0.0);",
-    "position_dy": "vec3 tg_position_dy = vec3(0.0, 1.0 / tg_resolution.y, 0.0);",
+    "uv_dx": f"vec2 {names.input('uv_dx')} = vec2(1.0 / {names.RESOLUTION}.x, 0.0);",
+    "uv_dy": f"vec2 {names.input('uv_dy')} = vec2(0.0, 1.0 / {names.RESOLUTION}.y);",
+    "position_dx": f"vec3 {names.input('position_dx')} = vec3(1.0 / {names.RESOLUTION}.x, 0.0, 0.0);",
+    "position_dy": f"vec3 {names.input('position_dy')} = vec3(0.0, 1.0 / {names.RESOLUTION}.y, 0.0);",
 }
 
 
 def _bake_surface(name: str) -> str:
     """The declaration of a surface input in the bake's main() (texgraph/inputs.py)."""
     if name in BAKE_ALIASES:
-        return f"vec3 tg_{name} = tg_position;"
+        return f"vec3 {names.input(name)} = {names.input('position')};"
     v = BAKE_CONSTANTS[name]
-    return f"vec3 tg_{name} = vec3({', '.join(float_literal(x) for x in v)});"
+    return f"vec3 {names.input(name)} = vec3({', '.join(float_literal(x) for x in v)});"
 
 
-def gbuffer_sampler(name: str) -> str:
-    """The sampler uniform a standalone shader reads renderer input ``name`` from (RGBA32F, one
-    texel per pixel: the scene's mesh pass)."""
-    return f"tg_gbuf_{name}"
+gbuffer_sampler = names.gbuffer  # (the GL runner binds the mesh pass's textures by it)
 
 
-def _main(graph: Graph, target: str, outputs: dict[str, list[str]]) -> str:
+def _main(graph: Graph, dialect: Dialect, outputs: dict[str, list[str]]) -> str:
     """A fragment shader main() baking every output over the unit square (as the interpreter does);
     renderer inputs (a scene's mesh pass) are read from one texture each at the pixel."""
     lines = []
     taken = {i for inputs in outputs.values() for i in inputs}
-    for name in MESH_INPUTS:
-        if name in taken:
-            lines.append(f"uniform sampler2D {gbuffer_sampler(name)};" if target != "glsl450" else
-                         f"layout(set = 1, binding = {MESH_INPUTS.index(name)}) uniform sampler2D "
-                         f"{gbuffer_sampler(name)};")
-    if target == "glsl450":
-        lines.append("layout(std140, set = 0, binding = 1) uniform TgBake {\n    vec2 tg_resolution;\n};")
-    else:
-        lines.append("uniform vec2 tg_resolution;")
+    lines.extend(dialect.declare_gbuffer(name, MESH_INPUTS.index(name)) for name in MESH_INPUTS if name in taken)
+    lines.append(dialect.declare_resolution())
     for i, name in enumerate(outputs):
-        lines.append(f"layout(location = {i}) out vec4 tg_frag_{name};")
+        lines.append(f"layout(location = {i}) out vec4 {names.fragment(name)};")
+    res, uv, pos = names.RESOLUTION, names.input("uv"), names.input("position")
     lines.append("\nvoid main() {")
-    lines.append("    vec2 tg_uv = gl_FragCoord.xy / tg_resolution;")
-    lines.append("    vec3 tg_position = vec3(tg_uv, 0.0);")
+    lines.append(f"    vec2 {uv} = gl_FragCoord.xy / {res};")
+    lines.append(f"    vec3 {pos} = vec3({uv}, 0.0);")
     lines.extend(f"    {line}" for seed, line in _BAKE_SEEDS.items() if seed in taken)
     lines.extend(f"    {_bake_surface(i)}" for i in (*BAKE_CONSTANTS, *BAKE_ALIASES) if i in taken)
     if "aspect" in taken:
-        lines.append("    float tg_aspect = tg_resolution.x / tg_resolution.y;")
+        lines.append(f"    float {names.input('aspect')} = {res}.x / {res}.y;")
     for name in MESH_INPUTS:
         if name in taken:
             t = ALL_INPUTS[name][0]
-            fetch = f"texelFetch({gbuffer_sampler(name)}, ivec2(gl_FragCoord.xy), 0)"
-            lines.append(f"    {t.glsl} tg_{name} = {fetch}{'' if t.width == 4 else '.' + 'xyzw'[:t.width]};")
+            fetch = f"texelFetch({names.gbuffer(name)}, ivec2(gl_FragCoord.xy), 0)"
+            lines.append(f"    {t.glsl} {names.input(name)} = {fetch}{'' if t.width == 4 else '.' + 'xyzw'[:t.width]};")
     for name, inputs in outputs.items():
-        call = f"{function_name(name)}({', '.join('tg_' + i for i in inputs)})"
+        call = f"{function_name(name)}({', '.join(names.input(i) for i in inputs)})"
         w = graph.output_type(name).width
         value = {1: f"vec4({call}, 0.0, 0.0, 1.0)", 2: f"vec4({call}, 0.0, 1.0)", 3: f"vec4({call}, 1.0)",
                  4: call}[w]
-        lines.append(f"    tg_frag_{name} = {value};")
+        lines.append(f"    {names.fragment(name)} = {value};")
     lines.append("}")
     return "\n".join(lines)

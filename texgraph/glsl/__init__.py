@@ -19,6 +19,7 @@ from functools import lru_cache
 from importlib import resources
 
 from ..types import Type
+from .names import PREFIX, check_helper_name
 
 _HEADER = re.compile(r"^//! helper (\w+)(?: (float|vec|any))?(?: over ((?:\w+ ?)+?))?(?: needs ((?:[\w:]+ ?)+))?\s*$")
 
@@ -57,6 +58,8 @@ def _add(out: dict, name: str, variant: str | None, over: str | None, needs: str
         if key in out:
             raise ValueError(f"GLSL helper {key} defined twice")
         body = text.replace("$F", fn) if fn else text
+        for declared in {key[0], *re.findall(rf"\b{PREFIX}(\w+)", body)}:  # what the helper defines and calls
+            check_helper_name(declared)
         out[key] = Helper(key[0], variant, deps + (((fn, None),) if fn else ()), body)
 
 

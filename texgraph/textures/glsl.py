@@ -3,20 +3,20 @@ kind of texture, the integer codes of the modes, and the call expression.
 
 Two paths, one signature style:
 
-* **explicit** (the default): ``tg_tex_sample_<kind>(t, levels, coord, dx, dy, wrap, filter, mip,
+* **explicit** (the default): ``tg_texture_sample_<kind>(t, levels, coord, dx, dy, wrap, filter, mip,
   a_max, border)`` computes the interpreter's taps with ``texelFetch`` and its weights, in its
   order, so the float32 interpreter and GLSL agree to float rounding.  ``levels`` is the number of
   mip levels uploaded (GLSL 3.30 and ESSL 3.00 cannot query it).
-* **hardware**: ``tg_tex_hw_<kind>(t, coord, dx, dy, wrap)`` is ``textureGrad`` with the GL sampler
+* **hardware**: ``tg_texture_hw_<kind>(t, coord, dx, dy, wrap)`` is ``textureGrad`` with the GL sampler
   state of :func:`texgraph.backends.gltextures.apply_sampler` (or a sampler object of
   :func:`texgraph.backends.gltextures.make_sampler`, as the GL runner binds ``sample(..., hardware: true)``).  Only nearest and bilinear interpolation
   exist there; clamp to border needs desktop GL or ES 3.2, and linear filtering of float32 textures
   needs ``OES_texture_float_linear`` on ES.
 
 A cube map is a ``sampler2DArray`` of six layers in GL's face order on the explicit path
-(``tg_tex_sample_cube(t, levels, dir, dx, dy, filter, mip, a_max)``: seamless taps need a
+(``tg_texture_sample_cube(t, levels, dir, dx, dy, filter, mip, a_max)``: seamless taps need a
 ``texelFetch`` of any face, and cube maps have no wrap or border); the hardware path's
-``samplerCube`` is ``tg_tex_hw_cube(t, dir, dx, dy)``.
+``samplerCube`` is ``tg_texture_hw_cube(t, dir, dx, dy)``.
 
 A 1D texture is a ``sampler2D`` one texel high (ESSL has no ``sampler1D``): the call passes
 ``vec2(u, 0.5)``, ``vec2(du, 0.0)`` and wrap clamp to edge in v.  Under ESSL 3.00 a shader that
@@ -42,7 +42,7 @@ ESSL_PRECISION = "precision highp sampler3D;\nprecision highp sampler2DArray;"
 
 def helper(kind: str, hardware: bool = False) -> str:
     """The helper (without its ``tg_`` prefix) that samples a texture of ``kind``."""
-    return f"tex_{'hw' if hardware else 'sample'}_{_SUFFIX[kind]}"
+    return f"texture_{'hw' if hardware else 'sample'}_{_SUFFIX[kind]}"
 
 
 def source(*names: str) -> str:
