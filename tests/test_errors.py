@@ -10,7 +10,7 @@ import pytest
 
 from texgraph.diagnostics import CompileError, Diagnostic, SourceCache, Span, render, render_json
 from texgraph.lang.parse import MAX_NESTING, parse_text
-from texgraph.lang.resolve import Resolver
+from texgraph.lang.resolve import MAX_CHAIN, Resolver
 from texgraph.ops.registry import OpDef, public_ops
 from texgraph.pipeline import compile_file, compile_text
 
@@ -582,9 +582,9 @@ def test_deep_parentheses_are_not_nesting():
 def test_a_very_long_chain_of_bindings_is_a_diagnostic():
     n = 4 * MAX_NESTING
     src = "".join(f"let a{i} = a{i + 1} + 1\n" for i in range(n)) + f"let a{n} = uv.x\noutput o: float = a0\n"
-    d, = diagnostics(src)
-    assert d.message == "definitions nest too deeply to compile"
-    assert d.span.line == 1
+    d, = diagnostics(src)  # reported once, where the chain passes the limit
+    assert d.message == f"definitions nest more than {MAX_CHAIN} deep here"
+    assert (d.span.line, d.span.col) == (MAX_CHAIN + 1, 13)
 
 
 # ---------------------------------------------------------------- rendering

@@ -387,3 +387,56 @@ def test_ascii_numbers_still_work(tmp_path, params_file):
             "--set", "c=#FfF", "--set", "i=-2")
     assert r.exit_code == 0, r.stderr
     assert stat.S_ISREG((tmp_path / "o.png").stat().st_mode)
+
+
+# ---------------------------------------------------------------------------------------------
+# Nesting depth and graph size
+
+
+def test_a_chain_of_fns_past_the_limit_is_one_located_diagnostic(monkeypatch):
+    from texgraph.lang import resolve as resolver
+
+    monkeypatch.setattr(resolver, "MAX_CHAIN", 50)
+    src = "".join(f"fn f{i}(x: float) -> float {{ return f{i + 1}(x) + 1 }}\n" for i in range(60))
+    src += "fn f60(x: float) -> float { return x }\noutput o: float = f0(uv.x)\n"
+    with pytest.raises(CompileError) as e:
+        resolve(parse_text(src, "fns.tg"))
+    [d] = e.value.diagnostics
+    assert d.message == "definitions nest more than 50 deep here" and d.span.line == 51
+
+
+def test_a_chain_of_lets_inside_a_fn_past_the_limit_is_a_diagnostic(monkeypatch):
+    from texgraph.lang import resolve as resolver
+
+    monkeypatch.setattr(resolver, "MAX_CHAIN", 20)
+    lets = "".join(f"    let a{i} = a{i + 1} + 1\n" for i in range(30))
+    src = f"fn f(x: float) -> float {{\n{lets}    let a30 = x\n    return a0\n}}\noutput o: float = f(uv.x)\n"
+    with pytest.raises(CompileError) as e:
+        resolve(parse_text(src, "lets.tg"))
+    assert {d.message for d in e.value.diagnostics} == {"definitions nest more than 20 deep here"}
+
+
+def test_fns_that_multiply_stop_at_the_graph_size_limit(monkeypatch):
+    from texgraph.lang import resolve as resolver
+
+    monkeypatch.setattr(resolver, "NODES_PER_CHAR", 0)
+    monkeypatch.setattr(resolver, "MAX_NODES", 5000)
+    src = "fn f0(x: float) -> float { return sin(x) }\n"
+    src += "".join(f"fn f{i}(x: float) -> float {{ return f{i - 1}(x) + f{i - 1}(x * 2) }}\n" for i in range(1, 40))
+    src += "output o: float = f39(uv.x)\n"
+    with pytest.raises(CompileError) as e:
+        resolve(parse_text(src, "exp.tg"))
+    [d] = e.value.diagnostics
+    assert d.message == "the graph grows past 5,000 nodes here"
+    assert "fns are inlined at every call" in d.hint
+
+
+def test_the_graph_size_limit_grows_with_the_input(monkeypatch):
+    # A long file of plain bindings goes far past MAX_NODES and compiles: the limit is linear in it.
+    from texgraph.lang import resolve as resolver
+
+    monkeypatch.setattr(resolver, "MAX_NODES", 500)
+    src = "fn f(x: float) -> float { return sin(x) }\n"
+    src += "".join(f"let a{i} = f(uv.x * {i}.5) + {i}\n" for i in range(500)) + "output o: float = a0\n"
+    graph = resolve(parse_text(src, "big.tg"))
+    assert len(graph.nodes) > 4 * resolver.MAX_NODES

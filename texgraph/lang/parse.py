@@ -30,6 +30,7 @@ _DECLARATION_STARTS = {"$END", *_DECLARATION_KEYWORDS}
 _FORMS = {"let": ("bindings", "let name = value"), "output": ("outputs", "output name: type = value"),
           "param": ("params", "param name: type = default"), "fn": ("fn parameter defaults", "name: type = value")}
 _WORD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+_NOT_NEWLINE = re.compile(r"[^\n]+")
 
 
 def grammar_text() -> str:
@@ -275,6 +276,7 @@ def _line_col(text: str, pos: int) -> tuple[int, int]:
     return line, pos - (text.rfind("\n", 0, pos) + 1) + 1
 
 
+@lru_cache(maxsize=2)  # asked again for each syntax error of one (possibly long) text
 def _code_only(text: str) -> str:
     """``text`` with comments and strings blanked (same length), so brackets in them do not count."""
     return re.sub(r"//[^\n]*|/\*(.|\n)*?\*/|\"[^\"\n]*\"", lambda m: re.sub(r"[^\n]", " ", m.group(0)), text)
@@ -486,13 +488,15 @@ def parse_partial(text: str, file: str = "<input>") -> tuple[ast.Module, list[Di
     text = normalise_newlines(text)
     SOURCES.add(file, text)
     diags: list[Diagnostic] = []
-    work = text
-    tree = None
+    pieces: list[Tree] = []  # the declarations that parsed, in runs between broken ones
+    comments: list[Token] = []
+    work = text  # what is left to parse; everything before 'done' is blanked (newlines kept)
+    done = 0
     while True:
-        comments: list[Token] = []
-        reset = _COMMENTS.set(comments)
         try:
-            tree = parser().parse(work)
+            tree, found = _parse_piece(work)
+            pieces.append(tree)
+            comments += found
             break
         except UnexpectedInput as e:
             tok, pos = _error_at(work, e)
@@ -503,12 +507,25 @@ def parse_partial(text: str, file: str = "<input>") -> tuple[ast.Module, list[Di
             diags.append(_syntax_diagnostic(file, text, e, tok, pos, begin))
             if len(diags) >= MAX_ERRORS or end <= begin:
                 break
-            # Blank the broken declaration (keeping newlines, so positions stay right) and go on.
-            work = work[:begin] + re.sub(r"[^\n]", " ", work[begin:end]) + work[end:]
-        finally:
-            _COMMENTS.reset(reset)
-    if tree is None:
+            if begin > done and work[done:begin].strip():
+                # What came before the broken declaration parsed up to it: parse it once more
+                # alone and keep it, so that the rest is parsed without it.  Each part of a long
+                # file is then parsed about twice, not once per syntax error before it.
+                try:
+                    tree, found = _parse_piece(work[:begin])
+                except UnexpectedInput:
+                    # 'begin' is no boundary between declarations (a 'let' at the start of a line
+                    # inside a fn): blank only the broken declaration and parse that run again.
+                    work = work[:begin] + _blank(work[begin:end]) + work[end:]
+                    continue
+                pieces.append(tree)
+                comments += found
+            # Blank the parsed run and the broken declaration (same length: positions stay right).
+            work = work[:done] + _blank(work[done:end]) + work[end:]
+            done = end
+    if not pieces:
         return ast.Module(file, []), diags
+    tree = pieces[0] if len(pieces) == 1 else Tree("start", [c for p in pieces for c in p.children])
     try:
         _check_nesting(file, tree)
         with recursion_headroom():
@@ -518,6 +535,21 @@ def parse_partial(text: str, file: str = "<input>") -> tuple[ast.Module, list[Di
     except VisitError as e:  # pragma: no cover - a transformer bug, not a user error
         raise e.orig_exc
     return ast.Module(file, decls, [ast.Comment(str(t), _span(file, t)) for t in comments]), diags
+
+
+def _blank(text: str) -> str:
+    """``text`` with every character but '\\n' replaced by a space (same length and lines)."""
+    return _NOT_NEWLINE.sub(lambda m: " " * len(m.group(0)), text)
+
+
+def _parse_piece(text: str) -> tuple[Tree, list[Token]]:
+    """lark's tree of ``text`` and the comments its lexer saw (raises lark's UnexpectedInput)."""
+    comments: list[Token] = []
+    reset = _COMMENTS.set(comments)
+    try:
+        return parser().parse(text), comments
+    finally:
+        _COMMENTS.reset(reset)
 
 
 @contextmanager

@@ -12,7 +12,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..diagnostics import CompileError, Diagnostic, Span, did_you_mean
+from ..diagnostics import SOURCES, CompileError, Diagnostic, Span, did_you_mean
 from ..inputs import INPUTS
 from ..io.color import decode_hex
 from ..io.inputs import InputError, read_file
@@ -39,6 +39,16 @@ CONSTRUCTORS = {"float", "vec2", "vec3", "vec4", "color", "rgba"}
 # Longest name: mangled into GLSL (``tg_frag_<name>``), a name must stay well inside the limits of
 # GLSL tools and drivers (ESSL: 1024 characters; moderngl reads uniform names into 256 bytes).
 MAX_NAME = 64
+# How deeply definitions may nest while they are resolved: a binding using a binding using ...,
+# a fn calling a fn calling ... (each resolved recursively).  Deeper is a diagnostic at the use
+# that goes past it, well before Python's stack (room for expressions nested MAX_NESTING deep
+# within them is not guaranteed: that rarer case still ends in "definitions nest too deeply").
+MAX_CHAIN = 1000
+# The most IR nodes resolving may build: MAX_NODES, and NODES_PER_CHAR more per character of the
+# file and its imports.  fns are inlined at every call, so a few lines of fns each calling the one
+# before twice would otherwise expand to billions of nodes; this keeps the graph linear in the input.
+MAX_NODES = 100_000
+NODES_PER_CHAR = 10
 
 
 class _Poisoned(CompileError):
@@ -50,6 +60,12 @@ class _Poisoned(CompileError):
 
     def __init__(self) -> None:
         super().__init__([])
+
+
+class _Limit(CompileError):
+    """Definitions nest past MAX_CHAIN, or the graph grows past its size limit: reported once,
+    and resolution stops (every later declaration of the chain would walk it again; the graph
+    stays too large)."""
 
 
 @dataclass
@@ -83,11 +99,15 @@ class Resolver:
         self.unparsed_fns: set[str] = set()  # fns of imported files that failed to parse
         self.modules: dict[Path, _ModuleInfo] = {}
         self.ops = public_ops()
+        self.max_nodes = MAX_NODES  # raised by the size of the input in resolve()
 
     # ------------------------------------------------------------------ entry
     def resolve(self, module: ast.Module) -> Graph:
         self.graph.source = module.path
         root_fns = self._load_imports(module, [Path(module.path).resolve()])
+        chars = len(SOURCES.texts.get(module.path, "")) + \
+            sum(len(SOURCES.texts.get(m.module.path, "")) for m in self.modules.values())
+        self.max_nodes = MAX_NODES + NODES_PER_CHAR * chars
         self._collect(module, root_fns)
         for d in module.decls:
             if isinstance(d, (ast.Param, ast.Let, ast.Output)) and self.decls.get(d.name) is d:
@@ -119,10 +139,11 @@ class Resolver:
     def _guard(self, fn, span: Span) -> None:
         try:
             fn()
+        except _Limit as e:
+            self.diags.extend(e.diagnostics)
+            raise CompileError(_unique(self.diags)) from None
         except CompileError as e:
             self.diags.extend(e.diagnostics)
-        except _Poisoned:
-            pass
         except RecursionError:
             # A chain of thousands of bindings (or fns) each using the next.  Stop here: every later
             # declaration of the chain would walk it again.
@@ -245,6 +266,7 @@ class Resolver:
             self.poisoned.update(n for n, _ in self.active[i:])
             raise CompileError(Diagnostic(f"cycle between bindings: {chain}", first.name_span,
                                           hint="a binding cannot depend on itself"))
+        self._check_depth(use)
         self.active.append((name, use))
         try:
             if isinstance(d, ast.Param):
@@ -261,6 +283,13 @@ class Resolver:
             self.active.pop()
         self.memo[name] = nid
         return nid
+
+    def _check_depth(self, span: Span, local: int = 0) -> None:
+        """A diagnostic at ``span`` when one more definition would nest past MAX_CHAIN."""
+        if len(self.active) + len(self.fn_stack) + local >= MAX_CHAIN + 1:
+            raise _Limit(Diagnostic(f"definitions nest more than {MAX_CHAIN} deep here", span,
+                                    hint="a chain of bindings each using the next, or of fns "
+                                         "each calling the next, is too long; shorten it"))
 
     def _declared(self, nid: int, tref: ast.TypeRef, span: Span, what: str, name: str) -> int:
         t = self._type(tref)
@@ -429,6 +458,7 @@ class Resolver:
         if name in scope.active:
             chain = " -> ".join(scope.active[scope.active.index(name):] + [name])
             raise CompileError(Diagnostic(f"cycle between bindings: {chain}", scope.lets[name].name_span))
+        self._check_depth(use, len(scope.active))
         scope.active.append(name)
         try:
             let = scope.lets[name]
@@ -689,6 +719,11 @@ class Resolver:
             self.bad_fns.update(cycle)
             raise CompileError(Diagnostic(f"recursive call: {' -> '.join(cycle + [f.name])}", call_span,
                                           hint="fns are inlined, so they cannot call themselves"))
+        self._check_depth(call_span)
+        if len(self.graph.nodes) > self.max_nodes:
+            raise _Limit(Diagnostic(f"the graph grows past {self.max_nodes:,} nodes here", call_span,
+                                    hint="fns are inlined at every call: fns that call others "
+                                         "several times multiply; use 'let' for shared values"))
         self.fn_stack.append(f.name)
         try:
             scope = _Scope(f, {p.name: a for p, a in zip(f.params, args)}, self._fn_locals(f))

@@ -273,7 +273,7 @@ class Document:
             target = self._import_target(d, self.file)
             found = "" if target.is_file() else " (not found)"
             return Definition(d.path, "import", Span(str(target), 1, 1, 1, 1), None, f'import "{d.path}"',
-                              f"`{target}`{found}")
+                              f"{code_span(str(target))}{found}")
         if isinstance(d, ast.SceneDecl):  # camera, light, environment, material, object
             return Definition(d.name, d.kind, d.name_span, None, f"{d.kind} {d.name} = {d.call.callee}(...)")
         kind = type(d).__name__.lower()
@@ -400,7 +400,7 @@ class Document:
 
     def describe(self, d: Definition) -> str:
         """Markdown for a hover: the declaration, its documentation and where it is defined."""
-        parts = [f"```texgraph\n{d.detail}\n```"]
+        parts = [code_block(d.detail)]
         if d.doc:
             parts.append(d.doc)
         if d.span is not None and d.kind != "import":
@@ -473,8 +473,13 @@ class Document:
         for d in self.module.decls:
             if isinstance(d, ast.Fn) and contains(d.span, line, col):
                 return d
+        # Only the lines between the declarations that parsed around the cursor are parsed again
+        # (the others left empty, so lines keep their numbers): a long file is not parsed twice more.
+        before = [d.span.end_line for d in self.module.decls if d.span.end_line < line]
+        after = [d.span.line for d in self.module.decls if d.span.line > line]
+        lo, hi = max(before, default=0), min(after, default=len(self.lines) + 1)
         for stand_in in ("", "return 0"):
-            lines = list(self.lines)
+            lines = [text if lo < i < hi else "" for i, text in enumerate(self.lines, start=1)]
             if line - 1 < len(lines):
                 lines[line - 1] = stand_in
             # Another file name, so the document's text in the source cache stays the editor's.
@@ -513,6 +518,25 @@ class Document:
     def type_of(self, expr: ast.Expr, fn: ast.Fn | None) -> Type | None:
         """The type of ``expr`` written at the top level or in ``fn``'s body (None if it does not check)."""
         return self.resolver.type_of(expr, fn)
+
+
+def _longest_backtick_run(text: str) -> int:
+    return max((len(m) for m in re.findall(r"`+", text)), default=0)
+
+
+def code_block(text: str, language: str = "texgraph") -> str:
+    """``text`` as a fenced markdown code block whose fence is longer than any run of backticks in
+    it, so nothing in it (a fence inside a block comment) can end the block early and let the rest
+    render as markdown (links, HTML)."""
+    fence = "`" * max(3, _longest_backtick_run(text) + 1)
+    return f"{fence}{language}\n{text}\n{fence}"
+
+
+def code_span(text: str) -> str:
+    """``text`` as inline markdown code (the delimiter longer than any backtick run in it)."""
+    tick = "`" * (_longest_backtick_run(text) + 1)
+    pad = " " if text.startswith("`") or text.endswith("`") else ""
+    return f"{tick}{pad}{text}{pad}{tick}"
 
 
 def _children(e: ast.Expr):

@@ -14,13 +14,15 @@ import traceback
 from pathlib import Path
 from typing import Any, Callable
 
+from cattrs.errors import BaseValidationError
 from lsprotocol import types as lsp
-from pygls.exceptions import JsonRpcException
+from pygls.exceptions import JsonRpcException, JsonRpcInvalidParams
 from pygls.lsp.server import LanguageServer
+from pygls.protocol import LanguageServerProtocol
 from pygls.uris import from_fs_path, to_fs_path
 
 from .. import __version__
-from ..diagnostics import SOURCES, CompileError, Diagnostic, Span
+from ..diagnostics import SOURCES, CompileError, Diagnostic, Span, escape
 from ..fmt import format_text
 from ..lang.parse import recursion_headroom
 from . import DEFAULT_DEBOUNCE_MS
@@ -53,19 +55,62 @@ def file_of(uri: str) -> str:
     return to_fs_path(uri) or uri
 
 
+class NotOpen(Exception):
+    """A request names a document the editor never opened (or closed): it is answered with
+    nothing, and nothing is read from the disk for it."""
+
+
+class _Answered:
+    """Stands for a request that was answered while it was read (its parameters did not fit)."""
+
+    jsonrpc = "2.0"
+
+
+ANSWERED = _Answered()
+
+
+class TexgraphProtocol(LanguageServerProtocol):
+    """pygls's protocol, except that a request whose parameters do not fit LSP's types (a negative
+    position, a string for a number) is answered with an InvalidParams error at once: pygls
+    drops such a message unanswered, and the editor would wait for it for ever."""
+
+    def structure_message(self, data: dict[str, Any]) -> Any:
+        method = data.get("method") if isinstance(data.get("method"), str) else None
+        request_type = self.get_message_type(method) if "jsonrpc" in data and "id" in data and method else None
+        if request_type is None:
+            return super().structure_message(data)
+        try:
+            return self._converter.structure(data, request_type)
+        except (BaseValidationError, ValueError, TypeError, KeyError) as e:
+            log.warning("answered %s request %r with an error: its parameters are invalid (%s)",
+                        method, data["id"], escape(str(e)))
+            error = JsonRpcInvalidParams(f"invalid parameters for {method}").to_response_error()
+            self._send_response(data["id"], error=error)
+            return ANSWERED
+
+    def handle_message(self, message: Any) -> None:
+        if message is not ANSWERED:
+            super().handle_message(message)
+
+
 class TexgraphServer(LanguageServer):
     """The language server, with the analyses of open documents and their pending diagnostics."""
 
     def __init__(self, debounce_ms: int = DEFAULT_DEBOUNCE_MS):
-        super().__init__("texgraph", __version__, text_document_sync_kind=lsp.TextDocumentSyncKind.Full)
+        super().__init__("texgraph", __version__, text_document_sync_kind=lsp.TextDocumentSyncKind.Full,
+                         protocol_cls=TexgraphProtocol)
         self.debounce_s = debounce_ms / 1000
         self.open: set[str] = set()
         self._analyses: dict[str, Document] = {}
         self._pending: dict[str, asyncio.TimerHandle] = {}
+        self._positions: tuple[str, Positions] | None = None
 
     # ------------------------------------------------------------------ analyses
     def analysis(self, uri: str) -> Document:
-        """The analysis of the document's current text."""
+        """The analysis of the document's current text (:class:`NotOpen` for a document that is
+        not open: pygls would read it from the disk, whatever it is)."""
+        if uri not in self.open:
+            raise NotOpen(uri)
         text = self.workspace.get_text_document(uri).source
         cached = self._analyses.get(uri)
         if cached is None or cached.text != text:
@@ -83,7 +128,11 @@ class TexgraphServer(LanguageServer):
             self._analyses.pop(uri, None)
 
     def positions(self, text: str) -> Positions:
-        return Positions(text, self.workspace.position_codec.client_num_units)
+        """The position conversions for ``text`` (kept for the last text: every diagnostic and
+        location of one answer needs them, and making them splits the whole text)."""
+        if self._positions is None or self._positions[0] is not text:
+            self._positions = (text, Positions(text, self.workspace.position_codec.client_num_units))
+        return self._positions[1]
 
     def location(self, doc: Document, uri: str, span: Span) -> lsp.Location:
         if span.file == doc.file:
@@ -130,9 +179,9 @@ class TexgraphServer(LanguageServer):
         if d.hint:
             lines.append(f"hint: {d.hint}")
         lines += [f"note: {m}" for m, s in d.notes if s is None]
-        related = [lsp.DiagnosticRelatedInformation(location=self.location(doc, uri, s), message=m)
+        related = [lsp.DiagnosticRelatedInformation(location=self.location(doc, uri, s), message=escape(m, True))
                    for m, s in d.notes if s is not None]
-        return lsp.Diagnostic(range=rng, message="\n".join(lines), source="texgraph",
+        return lsp.Diagnostic(range=rng, message=escape("\n".join(lines), newlines=True), source="texgraph",
                               severity=SEVERITIES.get(d.severity, lsp.DiagnosticSeverity.Information),
                               related_information=related or None)
 
@@ -149,6 +198,9 @@ def _safe(default: Any = None) -> Callable:
                 return handler(ls, params)
             except JsonRpcException:
                 raise
+            except NotOpen as e:
+                log.info("%s: %s is not open; answered with nothing", handler.__name__, escape(str(e)))
+                return default
             except Exception:
                 log.exception("%s failed", handler.__name__)
                 ls.window_log_message(lsp.LogMessageParams(
@@ -204,7 +256,7 @@ def hover(ls: TexgraphServer, params: lsp.HoverParams) -> lsp.Hover | None:
     h = doc.hover(line, col)
     if h is None:
         return None
-    return lsp.Hover(contents=lsp.MarkupContent(kind=lsp.MarkupKind.Markdown, value=h.text),
+    return lsp.Hover(contents=lsp.MarkupContent(kind=lsp.MarkupKind.Markdown, value=escape(h.text, newlines=True)),
                      range=ls.positions(doc.text).range(h.span))
 
 
@@ -214,8 +266,9 @@ def completion(ls: TexgraphServer, params: lsp.CompletionParams) -> lsp.Completi
     items = []
     for i, c in enumerate(complete(doc, line, col)):
         items.append(lsp.CompletionItem(  # sorted by rank, then in the order given (x, y, z; declarations)
-            label=c.label, kind=COMPLETION_KINDS.get(c.kind), detail=c.detail or None,
-            documentation=lsp.MarkupContent(kind=lsp.MarkupKind.Markdown, value=c.doc) if c.doc else None,
+            label=c.label, kind=COMPLETION_KINDS.get(c.kind), detail=escape(c.detail) if c.detail else None,
+            documentation=lsp.MarkupContent(kind=lsp.MarkupKind.Markdown, value=escape(c.doc, newlines=True))
+            if c.doc else None,
             insert_text=c.insert, sort_text=f"{c.rank}{i:05d}"))
     return lsp.CompletionList(is_incomplete=False, items=items)
 
