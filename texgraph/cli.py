@@ -12,7 +12,7 @@ from typing import Callable, Iterator
 import click
 
 from . import __version__, manifest, opsdoc, watch
-from .backends import gl, interp
+from .backends.registry import BACKENDS, DEFAULT as DEFAULT_BACKEND, help_text as backend_help
 from .backends.glsl import TARGETS, generate
 from .commandline import (EXIT_OK, EXIT_USER, StdoutFailed, abandon_stdout, diagnosing, emit, finish_stdout,
                           parse_size, report, set_option, size_option)
@@ -197,10 +197,14 @@ def _render_options(backend: str, precision: str, tile: int | None, out: str | N
                               hint="use --out-dir DIR: each output goes to DIR/<file>_<output>.<ext>"))
     if out is not None and ext is not None:
         bad.append(Diagnostic("--ext is for --out-dir; with -o the extension of its path picks the format", None))
-    if backend == "gl" and precision == "f64":
-        bad.append(Diagnostic("--precision f64 needs --backend cpu (GLSL floats are 32-bit)", None))
-    if backend == "gl" and tile is not None:
-        bad.append(Diagnostic("--tile applies to --backend cpu", None))
+    chosen = BACKENDS[backend]
+    if precision not in chosen.precisions:
+        able = " or ".join(b.name for b in BACKENDS.values() if precision in b.precisions)
+        bad.append(Diagnostic(f"--precision {precision} needs --backend {able} ({backend} renders in "
+                              f"{', '.join(chosen.precisions)})", None))
+    if tile is not None and not chosen.tiled:
+        bad.append(Diagnostic(f"--tile applies to --backend {' or '.join(b.name for b in BACKENDS.values() if b.tiled)}",
+                              None))
     if tile is not None and not 1 <= tile <= MAX_TILE:
         bad.append(Diagnostic(f"--tile {tile} is outside 1..{MAX_TILE}", None))
     return bad
@@ -245,8 +249,8 @@ def _plan(graphs: list[tuple[str, Graph]], out: str | None, out_dir: str | None,
               help="Image format with --out-dir  [default: png]")
 @click.option("--output", "outputs", multiple=True, metavar="NAME", help="Render only this output (repeatable).")
 @size_option()
-@click.option("--backend", type=click.Choice(["cpu", "gl"]), default="cpu", show_default=True,
-              help="cpu: the numpy interpreter; gl: the generated GLSL through OpenGL (a GPU or llvmpipe).")
+@click.option("--backend", type=click.Choice(list(BACKENDS)), default=DEFAULT_BACKEND, show_default=True,
+              help=backend_help())
 @click.option("--precision", type=click.Choice(["f32", "f64"]), default="f32", show_default=True,
               help="Interpreter precision; f64 (the reference) is cpu-only.")
 @set_option()
@@ -296,8 +300,9 @@ def render(files: tuple[str, ...], out: str | None, out_dir: str | None, ext: st
         raise CompileError(diags)
     ext = ext or "png"
     bit_depth = int(bits) if bits else None
-    if derivatives == "hardware" and backend == "cpu":  # no pixel quads to difference over
-        report([Diagnostic("--derivatives hardware applies to --backend gl; the cpu backend computes "
+    if derivatives == "hardware" and not BACKENDS[backend].hardware_derivatives:  # no pixel quads
+        able = " or ".join(b.name for b in BACKENDS.values() if b.hardware_derivatives)
+        report([Diagnostic(f"--derivatives hardware applies to --backend {able}; the {backend} backend computes "
                            "the analytic derivatives", None, severity="warning")])
         derivatives = "analytic"
     graphs: list[tuple[str, Graph]] = []
@@ -341,14 +346,12 @@ def _render_one(file: str, graph: Graph, dests: dict[str, Path], size: tuple[int
                 bits: int | None, half: bool, view: str | None = None) -> None:
     values = overrides(graph, assignments, ignore_unknown=shared_sets)
     w, h = size
-    with scene_render.mesh_inputs(graph, w, h, backend) as extra:
-        if backend == "gl":
-            pixels = gl.render(graph, w, h, params=values, extra=extra)
-        else:
-            side = tile or DEFAULT_TILE
-            with _progress(Path(file).name) as progress:
-                pixels = interp.evaluate(graph, w, h, precision=precision, params=values,
-                                         tile_pixels=side * side, progress=progress, extra=extra)
+    chosen = BACKENDS[backend]
+    with scene_render.mesh_inputs(graph, w, h, chosen.mesh_pass) as extra:
+        side = tile or DEFAULT_TILE
+        with _progress(Path(file).name) as progress:
+            pixels = chosen.render(graph, w, h, params=values, extra=extra, precision=precision,
+                                   tile_pixels=side * side, progress=progress)
     for name, path in dests.items():
         shown = (color.DISPLAY, view) if graph.scene is not None and name == "color" else None
         images.write_image(path, pixels[name], graph.output_type(name), bits=bits, half=half, view=shown)
@@ -425,8 +428,8 @@ def fmt_command(files: tuple[str, ...], check: bool) -> int:
               help="Write to IMAGE (.png, .exr or .tif); several outputs go beside it, as with render.")
 @click.option("--output", "outputs", multiple=True, metavar="NAME", help="Render only this output (repeatable).")
 @size_option("256x256")
-@click.option("--backend", type=click.Choice(["cpu", "gl"]), default="cpu", show_default=True,
-              help="cpu: the numpy interpreter; gl: the generated GLSL through OpenGL (a GPU or llvmpipe).")
+@click.option("--backend", type=click.Choice(list(BACKENDS)), default=DEFAULT_BACKEND, show_default=True,
+              help=backend_help())
 @set_option()
 @diagnosing
 def watch_command(file: str, out: str, outputs: tuple[str, ...], size: str, backend: str,

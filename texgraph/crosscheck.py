@@ -26,7 +26,8 @@ from typing import Callable
 import click
 import numpy as np
 
-from .backends import gl, interp
+from .backends import interp
+from .backends.registry import BACKENDS
 from .commandline import EXIT_OK, diagnosing, emit, parse_size, set_option, size_option
 from .inputs import BAKE_CONSTANTS, MESH_INPUTS
 from .io import images
@@ -40,6 +41,9 @@ from .textures import cube, hardware
 from .types import VEC3, Type
 
 EXIT_FAIL = 3
+# The backends compared: the interpreter, the definition, and the GLSL on GL.  The error model
+# below is that of GLSL (its specifications' precision) against the interpreter's float32.
+REFERENCE, CHECKED = BACKENDS["cpu"], BACKENDS["gl"]
 
 EPS = 2.0**-23  # float32 epsilon: a k-ulp error in a result r is at most k·EPS·|r|
 SMALLEST_NORMAL = 2.0**-126  # float32: GLSL may flush anything smaller to zero
@@ -687,7 +691,7 @@ class Report:
 
     def to_json(self) -> dict:
         """The object ``texgraph crosscheck --json`` prints."""
-        return {"pass": self.passed, "backends": ["cpu", "gl"], "renderer": self.renderer,
+        return {"pass": self.passed, "backends": [REFERENCE.name, CHECKED.name], "renderer": self.renderer,
                 "size": [self.width, self.height], "outputs": [o.to_json() for o in self.outputs]}
 
 
@@ -721,7 +725,7 @@ def compare(name: str, cpu: np.ndarray, gpu: np.ndarray, ref: np.ndarray, tol: n
         name=name, max_abs=float(d.max()), rmse=float(np.sqrt(np.mean(d * d))), over_fraction=over_fraction,
         tolerance=tolerance_value, flagged_fraction=float(flagged.mean()),
         max_ratio=worst if math.isfinite(worst) else None,
-        vs_f64={"cpu": float(_difference(cpu, ref).max()), "gl": float(_difference(gpu, ref).max())},
+        vs_f64={REFERENCE.name: float(_difference(cpu, ref).max()), CHECKED.name: float(_difference(gpu, ref).max())},
         passed=passed, ratio=ratio, over=over, flagged=flagged)
 
 
@@ -731,13 +735,13 @@ def crosscheck(graph: Graph, width: int, height: int, params: dict[str, tuple] |
     ``params`` are validated overrides (see :func:`texgraph.params.overrides`).  A scene's mesh
     pass runs once, on the CPU, and both backends shade its records (the mesh passes themselves
     are compared in tests/test_mesh.py)."""
-    extra = scene_render.mesh_records(graph, width, height, "cpu")
-    cpu = interp.evaluate(graph, width, height, params=params, extra=extra)
-    ref = interp.evaluate(graph, width, height, precision="f64", params=params, extra=extra)
-    gpu = gl.render(graph, width, height, params=params, extra=extra)
+    extra = scene_render.mesh_records(graph, width, height, REFERENCE.mesh_pass)
+    cpu = REFERENCE.render(graph, width, height, params=params, extra=extra)
+    ref = REFERENCE.render(graph, width, height, params=params, extra=extra, precision="f64")
+    gpu = CHECKED.render(graph, width, height, params=params, extra=extra)
     bounds = tolerance(graph, width, height, params, extra=extra)
     outputs = [compare(n, cpu[n], gpu[n], ref[n], bounds.tolerance[n], bounds.flagged[n]) for n in graph.outputs]
-    return Report(outputs, gl.renderer(), width, height)
+    return Report(outputs, CHECKED.renderer(), width, height)
 
 
 # =============================================================================== heatmap
@@ -765,7 +769,7 @@ def write_heatmap(path: str, report: Report) -> None:
 
 # =============================================================================== command line
 def _text_report(report: Report) -> str:
-    lines = [f"crosscheck {report.width}x{report.height}: cpu (float32) vs gl ({report.renderer})"]
+    lines = [f"crosscheck {report.width}x{report.height}: {REFERENCE.name} (float32) vs {CHECKED.name} ({report.renderer})"]
     for o in report.outputs:
         ratio = "unbounded" if o.max_ratio is None else f"{o.max_ratio:.3g}"
         lines.append(f"  {'PASS' if o.passed else 'FAIL'} {o.name}: max_abs {o.max_abs:.3g}, rmse {o.rmse:.3g}, "

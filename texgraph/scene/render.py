@@ -19,7 +19,7 @@ def placed_meshes(graph: Graph) -> list:
     return [PlacedMesh(o.mesh, o.matrix, o.index) for o in graph.scene.meshes]
 
 
-def mesh_records(graph: Graph, width: int, height: int, backend: str) -> dict[str, np.ndarray] | None:
+def mesh_records(graph: Graph, width: int, height: int, mesh_pass: str) -> dict[str, np.ndarray] | None:
     """The mesh pass's per-pixel records ``(H·W, C)`` (texgraph/inputs.py ``RENDERER_INPUTS``),
     cast on the CPU or rasterised by GL; None when the graph reads none."""
     read = [i for i in graph.used_inputs() if i in MESH_INPUTS]
@@ -28,7 +28,7 @@ def mesh_records(graph: Graph, width: int, height: int, backend: str) -> dict[st
     placed = placed_meshes(graph)
     camera = graph.scene.camera
     tangents = "mesh_tangent" in read  # a normal-mapped mesh: the pass interpolates them too
-    if backend == "gl":
+    if mesh_pass == "gl":
         records = meshgl.gbuffer(placed, camera, width, height, tangents)
     else:
         origins, dirs = rays(camera, screen_uv(width, height), width / height)
@@ -37,13 +37,14 @@ def mesh_records(graph: Graph, width: int, height: int, backend: str) -> dict[st
 
 
 @contextmanager
-def mesh_inputs(graph: Graph, width: int, height: int, backend: str) -> Iterator[dict | None]:
-    """The renderer inputs for drawing ``graph`` on ``backend``: on GL, the mesh pass's own
+def mesh_inputs(graph: Graph, width: int, height: int, mesh_pass: str) -> Iterator[dict | None]:
+    """The renderer inputs for drawing ``graph`` with the mesh pass of a backend
+    (:attr:`texgraph.backends.registry.Backend.mesh_pass`): on GL, the mesh pass's own
     textures, which the scene's shader reads in place (no read-back and upload again), released
     afterwards; on the CPU, :func:`mesh_records`."""
     read = [i for i in graph.used_inputs() if i in MESH_INPUTS]
-    if backend != "gl" or graph.scene is None or not read:
-        yield mesh_records(graph, width, height, backend)
+    if mesh_pass != "gl" or graph.scene is None or not read:
+        yield mesh_records(graph, width, height, mesh_pass)
         return
     textures = meshgl.gbuffer_textures(placed_meshes(graph), graph.scene.camera, width, height,
                                        "mesh_tangent" in read)
