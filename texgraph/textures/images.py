@@ -25,9 +25,11 @@ What a loaded image is:
   through OpenColorIO's CPU processor, before the mip chain is built: filtering then happens in
   linear light, and both backends sample the same working-space texels (the GPU receives those
   float32 texels; no shader-side conversion).  The colour channels are RGB in a 3–4 channel image
-  and the grey channel of a 1–2 channel one (converted as the neutral ``(g, g, g)``, of which the
-  first channel is kept); the other channel, alpha, passes through unchanged and is kept as the
-  file stores it (PNG and TIFF straight, EXR premultiplied, by those formats' conventions).
+  and the grey channel of a 1 channel one (converted as the neutral ``(g, g, g)``, of which the
+  first channel is kept).  A grey + alpha image (two channels, the second the file's alpha) is
+  read as RGBA ``(g, g, g, a)``, so ``.rgb`` is the grey and ``.a`` the alpha, as with any RGBA
+  image.  Alpha passes through unchanged and is kept as the file stores it (PNG and TIFF
+  straight, EXR premultiplied, by those formats' conventions).
 * **NaN and Inf.**  In the file's values, NaN becomes 0 and ±Inf becomes ± the largest finite value
   of the file's pixel type (65504 for half, :data:`TEXEL_LIMIT` otherwise).  After conversion every
   texel is clamped to ±:data:`TEXEL_LIMIT` (NaN again to 0), so every texel is finite and no
