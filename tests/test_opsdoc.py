@@ -63,3 +63,26 @@ def test_unknown_op_has_a_hint():
         opsdoc.render("text", "smoothstp")
     assert e.value.diagnostics[0].message == "no op named 'smoothstp'"
     assert e.value.diagnostics[0].hint == "did you mean 'smoothstep'?"
+
+
+def test_docs_derivatives_md_holds_the_generated_rules_table():
+    from texgraph.opsdoc import DERIVATIVES_BEGIN, DERIVATIVES_END, derivative_table
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "derivatives.md").read_text(encoding="utf-8")
+    start, end = text.index(DERIVATIVES_BEGIN), text.index(DERIVATIVES_END) + len(DERIVATIVES_END) + 1
+    assert text[start:end] == derivative_table(), "regenerate it: texgraph ops --format derivatives"
+
+
+# Internal ops with no syntax of their own, whose rules the table need not show (the derive pass
+# lowers dx, dy and filterwidth; the others are built by rules, the scene pass or the resolver).
+UNSHOWN = {"const", "input", "param", "to_float", "dx", "dy", "filterwidth", "select_lt", "perlin_gradient",
+           "value_noise_gradient", "effect", "region"}
+
+
+def test_every_primitive_states_its_derivative_rule_for_the_table():
+    from texgraph.ops.registry import all_ops
+
+    missing = [n for n, o in all_ops().items() if not o.is_composite and o.derivative_doc is None and n not in UNSHOWN]
+    assert not missing, f"give these ops derivative_doc=(shown, rule, edge): {missing}"
+    documented = [n for n in UNSHOWN if all_ops()[n].derivative_doc is not None]
+    assert not documented, documented  # (then they belong in the table: drop them from UNSHOWN)

@@ -361,8 +361,10 @@ def _render_one(file: str, graph: Graph, dests: dict[str, Path], size: tuple[int
 # ------------------------------------------------------------------------------------------ ops
 @cli.command()
 @click.argument("name", required=False)
-@click.option("--format", "fmt", type=click.Choice(["text", "markdown"]), default="text", show_default=True,
-              help=f"markdown is docs/ops.md ({opsdoc.REGENERATE}).")
+@click.option("--format", "fmt", type=click.Choice(["text", "markdown", "derivatives"]), default="text",
+              show_default=True,
+              help=f"markdown is docs/ops.md ({opsdoc.REGENERATE}); derivatives is the rules table of "
+                   f"{opsdoc.DERIVATIVES_DOC}.")
 @diagnosing
 def ops(name: str | None, fmt: str) -> int:
     """List every op with its signature and documentation (or just op NAME), with the operators,

@@ -183,6 +183,31 @@ def render_markdown(name: str | None = None) -> str:
     return "\n".join(out).rstrip("\n") + "\n"
 
 
+DERIVATIVES_DOC = "docs/derivatives.md"
+DERIVATIVES_BEGIN = "<!-- the rules table: `texgraph ops --format derivatives` writes it; do not edit by hand -->"
+DERIVATIVES_END = "<!-- end of the rules table -->"
+
+
+def derivative_table() -> str:
+    """docs/derivatives.md's rules table, from each primitive's ``derivative_doc`` (ops whose rule
+    reads alike share a row, in registry order) and one row for the composites."""
+    order = ["core", "math", "noise", "pattern", "mapping", "image", "scene"]
+    rows: dict[tuple[str, str, str], None] = {}
+    for d in sorted(all_ops().values(), key=lambda d: (order.index(d.family) if d.family in order else len(order),
+                                                         d.family, d.name)):
+        if d.derivative_doc is not None and not d.is_composite:
+            rows.setdefault(d.derivative_doc, None)
+    composites = sorted(n for n, d in all_ops().items() if d.is_composite)
+    lines = [DERIVATIVES_BEGIN, "", "| op | derivative | where it is not differentiable |", "|---|---|---|"]
+    lines += [f"| {_cell(shown)} | {_cell(rule)} | {_cell(edge)} |" for shown, rule, edge in rows]
+    lines.append(f"| the composites ({', '.join(f'`{n}`' for n in composites)}) | those of the primitives "
+                 "they build (docs/architecture.md) | as those primitives' |")
+    return "\n".join(lines + ["", DERIVATIVES_END]) + "\n"
+
+
 def render(fmt: str = "text", name: str | None = None) -> str:
-    """The reference in ``fmt`` ('text' or 'markdown')."""
+    """The reference in ``fmt`` ('text', 'markdown', or 'derivatives': the rules table of
+    docs/derivatives.md)."""
+    if fmt == "derivatives":
+        return derivative_table()
     return render_markdown(name) if fmt == "markdown" else render_text(name)

@@ -159,5 +159,5 @@ under essl300) and mip none, nearest or linear. The interpreter evaluates the ex
 `dx(sample(...))` (and `dy`) is the difference of two lookups half a pixel either side at the same
 footprint, `sample(uv + ½·dx(uv)) − sample(uv − ½·dx(uv))` (docs/derivatives.md): what bump
 mapping from a height map needs.""",
-   numpy=_sample_numpy, glsl=_sample_glsl, family=F, accuracy="transcendental", check_attrs=_check,
+   numpy=_sample_numpy, glsl=_sample_glsl, family=F, derivative_doc=('`sample(tex, c, ddx, ddy)`', '`sample(c + ½·dc) − sample(c − ½·dc)` at the same `ddx`, `ddy`: [a difference across the pixel](#sample)', 'none: every lookup is finite'), accuracy="transcendental", check_attrs=_check,
    derivative=_sample_derivative)

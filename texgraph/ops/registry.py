@@ -125,6 +125,9 @@ class OpDef:
     # :class:`texgraph.ir.NodeBuilder` over the graph being expanded, ``node`` the composite's
     # node (its type and attributes), ``args`` the ids of its arguments there.
     build: Callable[..., int] | None = None
+    # The derivative rule in words, for docs/derivatives.md's table (generated from these):
+    # (the op as written, its derivative, what it is where the op is not differentiable).
+    derivative_doc: tuple[str, str, str] | None = None
     # The effect class that ``compile --explain`` reports for a node of this op ("projection"),
     # kept through expansion as an ``effect`` marker around the composite's result.
     effect: str | None = None
