@@ -75,7 +75,8 @@ def fifo(tmp_path) -> Path:
 def test_a_source_that_is_not_a_regular_file_is_refused_unread(tmp_path, fifo, target, words):
     path = {"DIR": tmp_path, "FIFO": fifo}.get(target, target)
     r = run("check", path)
-    assert r.exit_code == 1 and r.exception is None or isinstance(r.exception, SystemExit)
+    assert r.exit_code == 1
+    assert r.exception is None or isinstance(r.exception, SystemExit)
     assert r.stderr.strip() == f"texgraph: error: cannot read '{path}': {words}"
 
 
@@ -377,7 +378,8 @@ def params_file(tmp_path) -> Path:
 def test_command_line_numbers_are_ascii_and_malformed_ones_are_diagnostics(tmp_path, params_file, args, first):
     opts = args if "--size" in args else ["--size", "4", *args]
     r = run("render", params_file, "-o", tmp_path / "o.png", *opts)
-    assert r.exit_code == 1 and r.exception is None or isinstance(r.exception, SystemExit)
+    assert r.exit_code == 1
+    assert r.exception is None or isinstance(r.exception, SystemExit)
     assert r.stderr.splitlines()[0] == first
     assert not (tmp_path / "o.png").exists()
 
