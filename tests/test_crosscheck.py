@@ -224,11 +224,14 @@ def test_nan_on_one_side_fails_and_equal_infinities_agree():
 
 
 def test_every_op_has_an_error_model():
+    # On its entry: an accuracy class, and for a transcendental primitive its own rule (error=).
     classes = {"exact", "arith", "transcendental", "noise"}
     for name, opdef in all_ops().items():
         assert opdef.accuracy in classes, name
-        if opdef.accuracy == "transcendental":
-            assert name in cc.RULES, f"{name}: transcendental ops need a precision rule in crosscheck.RULES"
+        if opdef.accuracy == "transcendental" and not opdef.is_composite:
+            assert callable(opdef.error), f"{name}: a transcendental primitive needs error=... on its entry"
+        if opdef.is_composite and opdef.glsl is None:
+            assert opdef.error is None, f"composite {name}: its primitives' rules apply"
 
 
 # ----------------------------------------------------------------------------- command line

@@ -21,7 +21,6 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, field
-from typing import Callable
 
 import click
 import numpy as np
@@ -29,15 +28,13 @@ import numpy as np
 from .backends import interp
 from .backends.registry import BACKENDS
 from .commandline import EXIT_OK, diagnosing, emit, parse_size, set_option, size_option
-from .inputs import BAKE_CONSTANTS, MESH_INPUTS
 from .io import images
 from .ir import Graph, Node
-from .ops.image import COORD_WIDTH, sampler as node_sampler
+from .ops.precision import EPS, FLT_MIN, INPUT_ERROR, Rule, Site, any_component
 from .ops.registry import get
 from .params import overrides, parse_assignments
 from .pipeline import compile_file
 from .scene import render as scene_render
-from .textures import cube, hardware
 from .types import VEC3, Type
 
 EXIT_FAIL = 3
@@ -45,13 +42,6 @@ EXIT_FAIL = 3
 # below is that of GLSL (its specifications' precision) against the interpreter's float32.
 REFERENCE, CHECKED = BACKENDS["cpu"], BACKENDS["gl"]
 
-EPS = 2.0**-23  # float32 epsilon: a k-ulp error in a result r is at most k·EPS·|r|
-SMALLEST_NORMAL = 2.0**-126  # float32: GLSL may flush anything smaller to zero
-FLT_MIN = 2.0**-126  # the smallest normal float32: GLSL may flush results below it to zero
-SIN_COS_ABS = 2.0**-11  # Vulkan: sin/cos absolute error inside [-pi, pi]
-LOG_ABS = 2.0**-21  # GLSL/Vulkan: log absolute error inside [0.5, 2]
-ATAN_ULP = 4096  # Vulkan: atan, atan2
-NUMPY_ULP = 4  # numpy's float32 sin/cos/exp/log (SIMD) and libm tan/atan2/pow: at most 4 ulp
 OWN_PERTURBATION = 2.0  # ops without a rule: inputs perturbed by this many EPS (backward error)
 LINEARITY = 1 / 8  # how far from proportional a response may be before the pixel is flagged
 ALLOWED_FRACTION = 0.02  # OSL's testsuite: up to 2% of pixels may exceed (here: flagged ones only)
@@ -59,330 +49,19 @@ ANALYSIS_TILE = 128 * 128
 
 
 # =============================================================================== error model
-@dataclass
-class Site:
-    """One node as a rule sees it: arguments and result are the interpreter's float32 values
-    (as float64 arrays), ``exact`` the op's float64 implementation at those same arguments."""
 
-    node: Node
-    args: list[np.ndarray]
-    arg_types: list[Type]
-    out: np.ndarray
-    exact: np.ndarray
-    deltas: list[np.ndarray]  # how far each argument may differ between the backends
 
 
-# A rule: the two implementations' disagreement on the site's inputs, and the pixels it flags.
-Rule = Callable[[Site], tuple[np.ndarray, np.ndarray | None]]
 
 
-def _rel(ulps: float) -> Rule:
-    """A result whose two implementations together are off by at most ``ulps`` ulps of it."""
-    def rule(s: Site):
-        return ulps * EPS * np.abs(s.out), None
-    return rule
 
 
-def _sum(s: Site):
-    # ½ulp of the result per side; and GLSL may reassociate a sum without `precise` (Mesa turns
-    # (a + c₁) + c₂ into a + (c₁ + c₂)), so a partial sum's rounding, up to ½ulp of the larger
-    # operand per side, may be made in another place.
-    a, b = s.args
-    return EPS * (np.abs(s.out) + np.maximum(np.abs(a), np.abs(b))), None
 
 
-def _mix(s: Site):
-    # numpy a(1-t) + bt: ½ulp on (1-t), a(1-t), bt and the sum; GLSL may use either that (the
-    # spec's formula) or a + t(b-a) (a common lowering): ½ulp on (b-a), t(b-a) and the sum.
-    a, b, t = s.args
-    return EPS * (2 * np.abs(a * (1 - t)) + np.abs(b * t) + np.abs(t * (b - a)) + np.abs(s.out)), None
 
 
-def _smoothstep(s: Site):
-    # t = clamp((x-e0)/(e1-e0)) has relative error 1.5 EPS (numpy) or 3.5 EPS (GLSL's 2.5-ulp
-    # division); h = t²(3-2t) amplifies it by at most 6t²(1-t) ≤ 8/9 and adds 1.5 EPS of rounding.
-    return np.full_like(s.out, 8 * EPS), None
 
 
-def _mod(s: Site):
-    # x - y·floor(x/y): the quotient is rounded to 0.5 (numpy) or 2.5 (GLSL) ulp; within 3 ulp
-    # of an integer the two floors may differ and the results by |y| (flagged); so may they for a
-    # quotient below float32's smallest normal, which GLSL may flush to zero (floor(-2⁻¹²⁷) is −1,
-    # floor(-0) is 0).  Otherwise ½ulp
-    # on y·k (which GLSL may fuse) and on the difference, per side.
-    x, y = s.args
-    with np.errstate(all="ignore"):
-        q = np.where(y == 0, 0.0, x / np.where(y == 0, 1.0, y))
-    k = np.floor(q)
-    near = ((np.abs(q - np.round(q)) <= 3 * EPS * np.abs(q)) | (np.abs(q) < SMALLEST_NORMAL)) & (q != 0)
-    r = np.where(near, np.abs(y), EPS * (np.abs(y * k) + np.abs(s.out)))
-    return r, _any_component(near, s.node.type)
-
-
-def _length_rule(extra: float) -> Rule:
-    def rule(s: Site):
-        n = s.arg_types[0].width
-        if n == 1:
-            return extra * EPS * np.abs(s.out), None
-        # tg_length: m·|v/m|: the division (0.5 | 2.5 ulp), squaring and n-1 sums, sqrt
-        # (0.5 | 4.5 ulp: GLSL's 1/inversesqrt) and the product by m: (9 + n/2) ulp both sides.
-        return (9 + n / 2 + extra) * EPS * np.abs(s.out), None
-    return rule
-
-
-def _dot(s: Site):
-    # n products and n-1 sums, ½ulp each per side, all bounded by Σ|aᵢbᵢ| (cancellation).
-    a, b = np.broadcast_arrays(*s.args)
-    n = s.arg_types[0].width
-    return n * EPS * np.sum(np.abs(a * b), axis=-1), None
-
-
-def _cross(s: Site):
-    # each component aⱼbₖ - aₖbⱼ: two products and a difference, ½ulp each per side.
-    a, b = np.broadcast_arrays(*s.args)
-    j, k = [1, 2, 0], [2, 0, 1]
-    return 2 * EPS * (np.abs(a[..., j] * b[..., k]) + np.abs(a[..., k] * b[..., j])), None
-
-
-def _normalize(s: Site):
-    # w = v/m, |w| as in length, w/|w|: (14 + n/2) ulp of each component, both sides.
-    n = s.arg_types[0].width
-    return (14 + n / 2) * EPS * np.abs(s.out), None
-
-
-def _sin_cos_gl(x: np.ndarray) -> np.ndarray:
-    """GLSL sin/cos error: Vulkan's 2⁻¹¹ inside [-π, π]; outside, the spec says nothing, and we
-    assume one ulp of x for the argument reduction (x·(1/2π) and its fraction, as GPUs do)."""
-    return SIN_COS_ABS + np.where(np.abs(x) > math.pi, EPS * np.abs(x), 0.0)
-
-
-def _sin_cos(s: Site):
-    return _sin_cos_gl(s.args[0]) + NUMPY_ULP * EPS * np.abs(s.out), None
-
-
-def _tan(s: Site):
-    # GLSL: inherited from sin/cos with a 2.5-ulp division; near a pole (|cos| within the
-    # sin/cos errors, or x within its Δ, of 0) the sign may flip: flagged, unbounded.
-    x = s.args[0]
-    e = _sin_cos_gl(x)
-    c = np.abs(np.cos(x))
-    t = np.abs(s.out)
-    pole = c <= 2 * e + s.deltas[0]  # cos moves by at most Δx when x does
-    with np.errstate(all="ignore"):
-        gl_err = np.where(pole, np.inf, e * (1 + t) / np.where(pole, 1.0, c) + 2.5 * EPS * t)
-    return gl_err + NUMPY_ULP * EPS * t, _any_component(pole, s.node.type)
-
-
-def _exp(s: Site):
-    return (3 + 2 * np.abs(s.args[0]) + NUMPY_ULP) * EPS * np.abs(s.out), None
-
-
-def _log(s: Site):
-    x = np.maximum(s.args[0], FLT_MIN)
-    inside = (x >= 0.5) & (x <= 2.0)
-    gl_err = np.where(inside, LOG_ABS, 3 * EPS * np.abs(s.out))
-    return gl_err + NUMPY_ULP * EPS * np.abs(s.out), None
-
-
-def _pow(s: Site):
-    # GLSL: inherited from exp2(y·log2|x|): log2's error (3 ulp, or 2⁻²¹ inside [0.5, 2]) times
-    # |y|, ½ulp on the product z, then exp2's (3 + 2|z|) ulp and its slope ln 2 · out.
-    x, y = np.broadcast_arrays(*s.args)
-    ax = np.abs(x)
-    with np.errstate(all="ignore"):
-        lg = np.where(ax > 0, np.log2(np.where(ax > 0, ax, 1.0)), 0.0)
-    e_lg = np.where((ax >= 0.5) & (ax <= 2.0), LOG_ABS, 3 * EPS * np.abs(lg))
-    z = np.abs(y * lg)
-    e_z = np.abs(y) * e_lg + 0.5 * EPS * z
-    out = np.abs(s.out)
-    return out * (math.log(2) * e_z + (3 + 2 * z + NUMPY_ULP) * EPS), None
-
-
-def _atan2(s: Site):
-    return (ATAN_ULP + NUMPY_ULP) * EPS * np.abs(s.out), None
-
-
-# ---- mapping ops (texgraph/ops/mapping.py; docs/mapping.md derives each bound)
-def _half_quotient(c: np.ndarray) -> np.ndarray:
-    # ½(c + 1) with c a quotient: ½ + 2.5 ulp on c, ½ulp per side on c + 1, the halving exact.
-    return EPS * (3 * np.abs(c) + np.abs(c + 1))
-
-
-def _cube_face(s: Site):
-    st = _half_quotient(2 * s.out[..., :2] - 1)
-    return np.concatenate([st, np.zeros_like(s.out[..., 2:])], axis=-1), None  # the face: the same choice
-
-
-def _reflection(s: Site):
-    # n̂ (normalize: 15.5 ulp per component, both sides), k = 2n̂·v (dot: 3ε Σ|n̂ᵢvᵢ| per side and
-    # n̂'s error), k·n̂ᵢ (fused or not) and − v: ε(73|n̂ᵢ|Σ|n̂ⱼvⱼ| + |rᵢ| + |vᵢ|).
-    v, n = np.broadcast_arrays(*s.args)
-    m = np.max(np.abs(n), axis=-1, keepdims=True)
-    w = n / np.where(m == 0, 1.0, m)
-    length = np.sqrt(np.sum(w * w, axis=-1, keepdims=True))
-    unit = np.where(m == 0, 0.0, w / np.where(length == 0, 1.0, length))
-    terms = np.sum(np.abs(unit * v), axis=-1, keepdims=True)
-    return EPS * (73 * np.abs(unit) * terms + np.abs(s.out) + np.abs(v)), None
-
-
-def _triplanar_weights(s: Site):
-    # Blended: the deficit (sub, division: 4ε), its ratio to the blend (3ε more, ≤ 1 where it
-    # counts), 1 − that (ε), h's slope 1.5 and own rounding (6ε): 18ε per raw weight; their sum
-    # 60ε; the normalising division (≥ 1): 18ε + w·60ε + 3ε ≤ 81ε.  Hard: exactly 0 or 1.
-    blend = np.asarray(s.args[1])
-    soft = (np.minimum(blend, 1) > 0)[..., None]
-    return np.where(soft, 81 * EPS, EPS * np.abs(s.out)), None
-
-
-# Texture sampling (docs/textures.md, "Agreement, measured"): the explicit GLSL path takes the
-# interpreter's taps with its weight formulas in its order, so the two differ only where a weight
-# goes through a built-in GLSL may round differently: cos (the "sharp" weights, one per axis) and
-# log2 (the blend between two levels of trilinear selection).  A weight off by e moves the result
-# by at most e·R, R the texels' and border's range; sums of taps round by 8u·M per tap (u = 2^-24,
-# M the largest magnitude), once per anisotropic tap.  Nearest-level selection compares squared
-# footprints with powers of two (no log2), so it adds nothing.
-TEX_COS_ABS = 7.5e-8 + NUMPY_ULP * EPS  # llvmpipe's cos within 7.5e-8 of float64; numpy's float32 4 ulp
-TEX_LOG2_ABS = 1.1e-6 + NUMPY_ULP * EPS * 32  # llvmpipe's log2 within 1.1e-6; numpy 4 ulp of λ ≤ 32
-
-
-# Cube maps (docs/textures.md, "Cube maps"): on top of the above, the face coordinates and the
-# footprint come from divisions, 2.5 ulp in GLSL against numpy's ½: s = ½(sc/m + 1) may differ by
-# 2ε, a tap position by 3ε·n texels (n the face size), which moves the result by at most
-# K·3ε·n·R per axis, K = ½ Σ|∂w/∂s| of the filter's weights (bilinear 1, sharp π/2, bicubic
-# Catmull-Rom 1.875, smooth 0.58).  Where an exact comparison decides on a value so computed (the
-# texel of nearest interpolation, the level of nearest-level selection, the anisotropic count and
-# the major axis), a pixel within CUBE_WINDOW of the edge is flagged.
-CUBE_WEIGHT_SLOPE = {"nearest": 0.0, "bilinear": 1.0, "sharp": math.pi / 2, "bicubic": 1.875, "smooth": 0.58}
-CUBE_WINDOW = 16 * EPS  # relative: the squared footprints' rounding (quotient, products, sums)
-
-
-def _sample_cube(s: Site, tex) -> tuple[np.ndarray, np.ndarray]:
-    node = s.node
-    smp = node_sampler(node)
-    texels = np.concatenate([lv.reshape(-1) for lv in _levels_read(tex, node)])
-    r, m = float(np.ptp(texels)), float(np.max(np.abs(texels)))
-    n = tex.size(0)[0]
-    own = 8 * 2.0**-24 * m * smp.anisotropy + 2 * CUBE_WEIGHT_SLOPE[smp.filter] * 3 * EPS * n * r
-    if smp.filter == "sharp":
-        own += 2 * 0.5 * TEX_COS_ABS * r
-    if smp.mip == "linear":
-        own += 0.5 * (TEX_LOG2_ABS + CUBE_WINDOW) * r
-    shape = np.shape(s.out)[:-1]
-    args = [np.broadcast_to(np.asarray(a, dtype=np.float64), shape + (3,)).reshape(-1, 3) for a in s.args[:3]]
-    fp = cube.footprint(tex, smp.anisotropy, *args)
-    flags = np.zeros(fp.r.shape[0], dtype=bool)
-
-    def near(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        return np.abs(a - b) <= CUBE_WINDOW * np.maximum(np.abs(a), np.abs(b))
-
-    if smp.mip == "nearest":
-        for d in range(tex.level_count - 1):
-            flags |= near(fp.r2, 2.0 ** (2 * d + 1))
-    if smp.anisotropy > 1:
-        lo, hi = np.minimum(fp.px, fp.py), np.maximum(fp.px, fp.py)
-        flags |= near(fp.px, fp.py) & (hi > 0)
-        for k in range(1, smp.anisotropy):
-            flags |= near(k * k * lo, hi) & (hi > 0)
-    if smp.filter == "nearest":
-        for k in range(1, smp.anisotropy + 1):
-            idx, c = fp.tap(k)
-            x = c[:, :2] * n
-            flags[idx] |= np.any(np.abs(x - np.round(x)) <= 4 * EPS * n, axis=-1)
-    return np.full(np.shape(s.out), own), flags.reshape(shape)
-
-
-def _levels_read(tex, node) -> tuple:
-    """The levels a sample node can read: level 0 alone without mip-mapping (no chain is built)."""
-    return (tex.level(0),) if node.attr("mip") == "none" else tex.levels
-
-
-def _sample_hardware(s: Site, tex) -> np.ndarray:
-    """What a hardware sample (the GL sampler, ``hardware: true``) may differ from the definition
-    by, per pixel and channel: :func:`texgraph.textures.hardware.disagreement`."""
-    n = COORD_WIDTH[tex.kind]
-    c = np.asarray(s.args[0], dtype=np.float64)
-    coords = [c] if n == 1 else [c[..., i] for i in range(n)]
-    d = np.asarray(hardware.disagreement(tex, node_sampler(s.node), coords), dtype=np.float64)
-    out = np.zeros(np.shape(s.out))
-    if d.ndim == 0:
-        out[...] = d
-    else:
-        out[..., :tex.channels] = d  # the channels the image lacks are constants (0, alpha 1)
-    return out
-
-
-def _sample(s: Site):
-    node = s.node
-    tex = node.attr("tex").texture
-    if node.attr("hardware", False):  # the explicit path's rule, plus what the GPU's sampler may add
-        own, flags = _sample_explicit(s, tex)
-        return own + _sample_hardware(s, tex), flags
-    return _sample_explicit(s, tex)
-
-
-def _sample_explicit(s: Site, tex):
-    node = s.node
-    if tex.kind == "cube":
-        return _sample_cube(s, tex)
-    texels = np.concatenate([lv.reshape(-1) for lv in _levels_read(tex, node)] + [np.asarray(node.attr("border"), float)])
-    r, m = float(np.ptp(texels)), float(np.max(np.abs(texels)))
-    dims = {"1d": 1, "2d": 2, "3d": 3, "2darray": 2}[tex.kind]
-    own = 8 * 2.0**-24 * m * int(node.attr("aniso"))
-    if node.attr("filter") == "sharp":
-        own += dims * 0.5 * TEX_COS_ABS * r
-    if node.attr("mip") == "linear":
-        own += 0.5 * TEX_LOG2_ABS * r
-    return np.full(np.shape(s.out), own), None
-
-
-# Ops whose disagreement is derived here (docs/crosscheck.md has the table).  Every
-# 'transcendental' op needs an entry; other ops without one use their accuracy class.
-def _mul(s: Site):
-    # ½ulp each side, + ½ulp where GLSL fuses it into an add (fma); none where the product of the
-    # two float32 values is itself a float32 (a power-of-two scale, small integers): then every
-    # correctly rounded multiply, and an fma, give it exactly.
-    return np.where(s.exact == s.out, 0.0, 1.5 * EPS * np.abs(s.out)), None
-
-
-def _exact_result(s: Site):
-    # The result is representable and both sides compute it exactly (GLSL and Vulkan require the
-    # correct result for these), so only the arguments' own deviations move it.
-    return np.zeros(()), None
-
-
-RULES: dict[str, Rule] = {
-    **{name: _exact_result for name in ("floor", "ceil", "abs", "sign", "min", "max", "clamp", "step")},
-    "add": _sum, "sub": _sum,
-    "mul": _mul,
-    "div": _rel(3),  # ½ulp numpy, 2.5 ulp GLSL
-    "mix": _mix, "smoothstep": _smoothstep, "mod": _mod,
-    "sqrt": _rel(5),  # ½ulp numpy, 4.5 ulp GLSL (1/inversesqrt)
-    "length": _length_rule(0), "distance": _length_rule(1), "dot": _dot, "cross": _cross,
-    "normalize": _normalize,
-    "sin": _sin_cos, "cos": _sin_cos, "tan": _tan, "exp": _exp, "log": _log, "pow": _pow, "atan2": _atan2,
-    "cube_face": _cube_face,
-    "reflection": _reflection, "triplanar_weights": _triplanar_weights,
-    "sample": _sample,
-}
-
-# Built-in inputs: what GLSL's main computes them with (uv = gl_FragCoord.xy / resolution, and
-# the derivative seeds 1 / resolution: a 2.5-ulp division, against the interpreter's correctly
-# rounded one).
-INPUT_ERROR: dict[str, float] = {"uv": 3.0, "position": 3.0, "uv_dx": 3.0, "uv_dy": 3.0,
-                                 "position_dx": 3.0, "position_dy": 3.0, "aspect": 3.0,
-                                 "world_position": 3.0, "eye_position": 3.0,
-                                 # literals in main(): the same float32 value on both sides
-                                 **{name: 0.0 for name in BAKE_CONSTANTS},
-                                 # the mesh pass's records reach both backends as the same float32
-                                 # texels (texelFetch of an RGBA32F texture is exact)
-                                 **{name: 0.0 for name in MESH_INPUTS}}
-
-
-def _any_component(mask: np.ndarray, t: Type) -> np.ndarray:
-    """Per-pixel flags from per-component ones of a value of type ``t``.  The component axis is
-    the last one for vectors, whether the value varies per pixel ``(P, n)`` or is uniform ``(n,)``."""
-    mask = np.asarray(mask)
-    return mask.any(axis=-1) if t.width > 1 and mask.ndim >= 1 else mask
 
 
 # =============================================================================== propagation
@@ -433,7 +112,7 @@ def _differ(a: "_Value", b: "_Value", a64: np.ndarray, b64: np.ndarray, t: Type,
                         for x in (a64, b64, a.delta, b.delta))
     with np.errstate(invalid="ignore"):
         far = ~(np.abs(a64 - b64) <= da + db + 8 * EPS * np.maximum(np.abs(a64), np.abs(b64)))  # NaN: far
-    return _any_component(far, t)
+    return any_component(far, t)
 
 
 def _inherited_flags(node: Node, args: list["_Value"], args64: list, pixels: int) -> np.ndarray:
@@ -507,16 +186,16 @@ class _Analysis:
             exact = np.asarray(interp.eval_node(self.ev64, g, node, args64))
         out = np.asarray(v).astype(np.float64) if node.type.base == "f" else np.asarray(v)
         site = Site(node, args64, types, out, exact, [a.delta for a in args])
-        rule = RULES.get(node.op)
+        rule = opdef.error
         if opdef.accuracy == "transcendental" and rule is None:
-            raise LookupError(f"crosscheck has no precision rule for the transcendental op '{node.op}' "
-                              "(add it to RULES)")
+            raise LookupError(f"the transcendental op '{node.op}' has no precision rule (give its entry "
+                              "error=..., texgraph/ops/precision.py)")
         generic = rule is None and opdef.accuracy in ("arith", "noise")
         flagged = _inherited_flags(node, args, args64, self.pixels)
         for a, t, a64 in zip(args, types, args64):
             if t.base == "f":  # GLSL may flush a denormal input to zero: anything may follow
                 tiny = (a64 != 0) & (np.abs(a64) < FLT_MIN)
-                flagged |= _any_component(np.broadcast_to(tiny, _pixel_shape(t, self.pixels)), t)
+                flagged |= any_component(np.broadcast_to(tiny, _pixel_shape(t, self.pixels)), t)
         delta = np.zeros(_pixel_shape(node.type, self.pixels))
         # How far the op moves when each argument component moves by its Δ (and, for ops
         # without a rule, by the backward error of their own float32 arithmetic).
@@ -558,13 +237,13 @@ class _Analysis:
             r = moved(1.0, 1.0)
             dev = _nan_is_inf(np.abs(r - base))
             if node.type.base != "f":
-                return dev, _any_component(dev > 0, node.type)
+                return dev, any_component(dev > 0, node.type)
             # A jump only where the alternative lies beyond the other arguments' Δs and rounding:
             # short of that the choice joins its sides continuously (a linear ramp's segments at
             # a stop), and dev, added to Δ, covers the flip.
             near = sum(others, np.zeros(())) + 8 * EPS * np.maximum(np.abs(base), np.abs(r))
             with np.errstate(invalid="ignore"):
-                return dev, _any_component(~(dev <= near), node.type)
+                return dev, any_component(~(dev <= near), node.type)
 
         def response(scale: float) -> np.ndarray:
             r = [np.abs(moved(scale, sign) - base) for sign in (1.0, -1.0)]
@@ -573,7 +252,7 @@ class _Analysis:
 
         d = response(1.0)
         if node.type.base != "f":
-            return d, _any_component(d > 0, node.type)
+            return d, any_component(d > 0, node.type)
         # Where the op is smooth at this scale, the response is proportional to the step:
         # d(Δ) = 2·d(Δ/2) = 3·d(Δ/3).  A jump within the step breaks that, and so do features
         # smaller than the step (a period, a lattice cell), where the samples would not bound it.
@@ -588,7 +267,7 @@ class _Analysis:
         slack = LINEARITY * d + EPS * scale + _noise_floor(base, d)
         with np.errstate(invalid="ignore"):
             jump = (np.abs(d - 2 * response(0.5)) > slack) | (np.abs(d - 3 * response(1 / 3)) > slack)
-        return d, _any_component(jump | ~np.isfinite(d), node.type)
+        return d, any_component(jump | ~np.isfinite(d), node.type)
 
     def _own(self, site: Site, rule: Rule | None, accuracy: str) -> tuple[np.ndarray, np.ndarray | None]:
         """What the two implementations may disagree by on identical inputs."""

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..inputs import DERIVATIVES, HELD, SEEDS
+from . import precision as P
 from .registry import PIECEWISE_CONSTANT, DerivativeError, op
 
 F = "core"
@@ -66,7 +67,8 @@ def _splat(ev, x):
 
 
 op("splat", "splat(x: float) -> A", "A scalar repeated into every component of a vector.", numpy=_splat,
-   glsl=lambda g, node, args: f"{node.type.glsl}({args['x']})", family=F, derivative_doc=('a scalar widened to a vector', 'the derivative widened', ''), hidden=True, accuracy="exact",
+   glsl=lambda g, node, args: f"{node.type.glsl}({args['x']})", family=F,
+   derivative_doc=('a scalar widened to a vector', 'the derivative widened', ''), hidden=True, accuracy="exact",
    derivative=lambda d, node, dargs: d.splat(dargs[0], node.type))
 
 
@@ -84,7 +86,8 @@ def _construct_d(d, node, dargs):
 
 
 op("construct", "construct() -> A", "A vector built from scalars and shorter vectors, in order.",
-   numpy=_construct, glsl=lambda g, node, args: f"{node.type.glsl}({', '.join(args['*'])})", family=F, derivative_doc=('vectors `(a, b, ...)`', 'the vector of the derivatives', ''),
+   numpy=_construct, glsl=lambda g, node, args: f"{node.type.glsl}({', '.join(args['*'])})", family=F,
+   derivative_doc=('vectors `(a, b, ...)`', 'the vector of the derivatives', ''),
    hidden=True, accuracy="exact", derivative=_construct_d)
 
 _SWIZZLE = "xyzw"
@@ -115,12 +118,20 @@ def _select_d(d, node, dargs):
 
 op("select", "select(cond: bool, a: A, b: A) -> A",
    "`if cond then a else b`: both sides are evaluated, the condition picks one per pixel.",
-   numpy=_select, glsl="({cond} ? {a} : {b})", family=F, derivative_doc=('`if c then a else b`', '`if c then da else db`', "the condition's jumps: the side it picks"), hidden=True, accuracy="exact", derivative=_select_d)
+   numpy=_select, glsl="({cond} ? {a} : {b})", family=F,
+   derivative_doc=('`if c then a else b`',
+                   '`if c then da else db`',
+                   "the condition's jumps: the side it picks"),
+   hidden=True, accuracy="exact", derivative=_select_d)
 
 # ---- arithmetic operators.  Division and % are defined at zero (see math.py: div, mod).
-op("add", "add(a: N, b: N) -> N", "`a + b`.", numpy=lambda ev, a, b: a + b, glsl="({a} + {b})", family=F, derivative_doc=('`a + b`', '`da + db`', ''),
+op("add", "add(a: N, b: N) -> N", "`a + b`.", numpy=lambda ev, a, b: a + b, glsl="({a} + {b})", family=F,
+   error=P.sum_error,
+   derivative_doc=('`a + b`', '`da + db`', ''),
    hidden=True, derivative=lambda d, node, dargs: d.add(*dargs))
-op("sub", "sub(a: N, b: N) -> N", "`a - b`.", numpy=lambda ev, a, b: a - b, glsl="({a} - {b})", family=F, derivative_doc=('`a − b`', '`da − db`', ''),
+op("sub", "sub(a: N, b: N) -> N", "`a - b`.", numpy=lambda ev, a, b: a - b, glsl="({a} - {b})", family=F,
+   error=P.sum_error,
+   derivative_doc=('`a − b`', '`da − db`', ''),
    hidden=True, derivative=lambda d, node, dargs: d.sub(*dargs))
 
 
@@ -130,8 +141,11 @@ def _mul_d(d, node, dargs):
 
 
 op("mul", "mul(a: N, b: N) -> N", "`a * b` (component-wise for vectors).", numpy=lambda ev, a, b: a * b,
-   glsl="({a} * {b})", family=F, derivative_doc=('`a * b`', '`da·b + a·db`', ''), hidden=True, derivative=_mul_d)
-op("neg", "neg(a: N) -> N", "`-a`.", numpy=lambda ev, a: -a, glsl="(-{a})", family=F, derivative_doc=('`−a`', '`−da`', ''), hidden=True,
+   glsl="({a} * {b})", family=F,
+   error=P.mul_error,
+   derivative_doc=('`a * b`', '`da·b + a·db`', ''), hidden=True, derivative=_mul_d)
+op("neg", "neg(a: N) -> N", "`-a`.", numpy=lambda ev, a: -a, glsl="(-{a})", family=F,
+   derivative_doc=('`−a`', '`−da`', ''), hidden=True,
    accuracy="exact", derivative=lambda d, node, dargs: d.neg(dargs[0]))
 
 
@@ -148,19 +162,29 @@ def _div_d(d, node, dargs):
 
 op("div", "div(a: T, b: T) -> T",
    "`a / b`, always in float. Division by zero is defined as 0 (as in OSL), on both backends.",
-   numpy=_div, glsl="tg_div({a}, {b})", helpers=("div",), family=F, derivative_doc=('`a / b`', '`(da − q·db)/b`, `q = a/b`', '`b = 0`: 0, as `a/0` is (no `b²` to overflow)'), hidden=True, derivative=_div_d)
+   numpy=_div, glsl="tg_div({a}, {b})", helpers=("div",), family=F,
+   error=P.relative(3),
+   derivative_doc=('`a / b`', '`(da − q·db)/b`, `q = a/b`', '`b = 0`: 0, as `a/0` is (no `b²` to overflow)'),
+   hidden=True, derivative=_div_d)
 
 # ---- comparisons and logic: scalar only.
 for _name, _sym, _fn in (("lt", "<", np.less), ("le", "<=", np.less_equal), ("gt", ">", np.greater),
                          ("ge", ">=", np.greater_equal), ("eq", "==", np.equal), ("ne", "!=", np.not_equal)):
     op(_name, f"{_name}(a: S, b: S) -> bool", f"`a {_sym} b`.", numpy=lambda ev, a, b, _f=_fn: _f(a, b),
        glsl=f"({{a}} {_sym} {{b}})", family=F,
-       derivative_doc=("comparisons, `and`, `or`, `not`", "0", "at the jumps: 0"), hidden=True, accuracy="exact", derivative=PIECEWISE_CONSTANT)
+       derivative_doc=("comparisons, `and`, `or`, `not`", "0", "at the jumps: 0"),
+       hidden=True, accuracy="exact", derivative=PIECEWISE_CONSTANT),
 
 # bools: piecewise constant (and never differentiated: only float nodes are).
 op("and", "and(a: bool, b: bool) -> bool", "`a and b`.", numpy=lambda ev, a, b: np.logical_and(a, b),
-   glsl="({a} && {b})", family=F, derivative_doc=('comparisons, `and`, `or`, `not`', '0', 'at the jumps: 0'), hidden=True, accuracy="exact", derivative=PIECEWISE_CONSTANT)
+   glsl="({a} && {b})", family=F,
+   derivative_doc=('comparisons, `and`, `or`, `not`', '0', 'at the jumps: 0'),
+   hidden=True, accuracy="exact", derivative=PIECEWISE_CONSTANT)
 op("or", "or(a: bool, b: bool) -> bool", "`a or b`.", numpy=lambda ev, a, b: np.logical_or(a, b),
-   glsl="({a} || {b})", family=F, derivative_doc=('comparisons, `and`, `or`, `not`', '0', 'at the jumps: 0'), hidden=True, accuracy="exact", derivative=PIECEWISE_CONSTANT)
+   glsl="({a} || {b})", family=F,
+   derivative_doc=('comparisons, `and`, `or`, `not`', '0', 'at the jumps: 0'),
+   hidden=True, accuracy="exact", derivative=PIECEWISE_CONSTANT)
 op("not", "not(a: bool) -> bool", "`not a`.", numpy=lambda ev, a: np.logical_not(a), glsl="(!{a})",
-   family=F, derivative_doc=('comparisons, `and`, `or`, `not`', '0', 'at the jumps: 0'), hidden=True, accuracy="exact", derivative=PIECEWISE_CONSTANT)
+   family=F,
+   derivative_doc=('comparisons, `and`, `or`, `not`', '0', 'at the jumps: 0'),
+   hidden=True, accuracy="exact", derivative=PIECEWISE_CONSTANT)

@@ -8,12 +8,16 @@ call gives them, so both backends evaluate it as plain IR.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .. import textures
 from ..diagnostics import CompileError, Diagnostic, Span, did_you_mean
 from ..textures import glsl as texglsl
 from ..textures.sampling import MAX_ANISOTROPY
+from ..textures import cube, hardware
+from .precision import EPS, NUMPY_ULP, Site
 from .registry import op
 
 F = "image"
@@ -127,6 +131,112 @@ def _check(attrs):
     return None
 
 
+# ---------------------------------------------------------------- the cross-check's rule
+# Texture sampling (docs/textures.md, "Agreement, measured"): the explicit GLSL path takes the
+# interpreter's taps with its weight formulas in its order, so the two differ only where a weight
+# goes through a built-in GLSL may round differently: cos (the "sharp" weights, one per axis) and
+# log2 (the blend between two levels of trilinear selection).  A weight off by e moves the result
+# by at most e·R, R the texels' and border's range; sums of taps round by 8u·M per tap (u = 2^-24,
+# M the largest magnitude), once per anisotropic tap.  Nearest-level selection compares squared
+# footprints with powers of two (no log2), so it adds nothing.
+TEX_COS_ABS = 7.5e-8 + NUMPY_ULP * EPS  # llvmpipe's cos within 7.5e-8 of float64; numpy's float32 4 ulp
+TEX_LOG2_ABS = 1.1e-6 + NUMPY_ULP * EPS * 32  # llvmpipe's log2 within 1.1e-6; numpy 4 ulp of λ ≤ 32
+
+
+# Cube maps (docs/textures.md, "Cube maps"): on top of the above, the face coordinates and the
+# footprint come from divisions, 2.5 ulp in GLSL against numpy's ½: s = ½(sc/m + 1) may differ by
+# 2ε, a tap position by 3ε·n texels (n the face size), which moves the result by at most
+# K·3ε·n·R per axis, K = ½ Σ|∂w/∂s| of the filter's weights (bilinear 1, sharp π/2, bicubic
+# Catmull-Rom 1.875, smooth 0.58).  Where an exact comparison decides on a value so computed (the
+# texel of nearest interpolation, the level of nearest-level selection, the anisotropic count and
+# the major axis), a pixel within CUBE_WINDOW of the edge is flagged.
+CUBE_WEIGHT_SLOPE = {"nearest": 0.0, "bilinear": 1.0, "sharp": math.pi / 2, "bicubic": 1.875, "smooth": 0.58}
+CUBE_WINDOW = 16 * EPS  # relative: the squared footprints' rounding (quotient, products, sums)
+
+
+def _sample_cube(s: Site, tex) -> tuple[np.ndarray, np.ndarray]:
+    node = s.node
+    smp = sampler(node)
+    texels = np.concatenate([lv.reshape(-1) for lv in _levels_read(tex, node)])
+    r, m = float(np.ptp(texels)), float(np.max(np.abs(texels)))
+    n = tex.size(0)[0]
+    own = 8 * 2.0**-24 * m * smp.anisotropy + 2 * CUBE_WEIGHT_SLOPE[smp.filter] * 3 * EPS * n * r
+    if smp.filter == "sharp":
+        own += 2 * 0.5 * TEX_COS_ABS * r
+    if smp.mip == "linear":
+        own += 0.5 * (TEX_LOG2_ABS + CUBE_WINDOW) * r
+    shape = np.shape(s.out)[:-1]
+    args = [np.broadcast_to(np.asarray(a, dtype=np.float64), shape + (3,)).reshape(-1, 3) for a in s.args[:3]]
+    fp = cube.footprint(tex, smp.anisotropy, *args)
+    flags = np.zeros(fp.r.shape[0], dtype=bool)
+
+    def near(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return np.abs(a - b) <= CUBE_WINDOW * np.maximum(np.abs(a), np.abs(b))
+
+    if smp.mip == "nearest":
+        for d in range(tex.level_count - 1):
+            flags |= near(fp.r2, 2.0 ** (2 * d + 1))
+    if smp.anisotropy > 1:
+        lo, hi = np.minimum(fp.px, fp.py), np.maximum(fp.px, fp.py)
+        flags |= near(fp.px, fp.py) & (hi > 0)
+        for k in range(1, smp.anisotropy):
+            flags |= near(k * k * lo, hi) & (hi > 0)
+    if smp.filter == "nearest":
+        for k in range(1, smp.anisotropy + 1):
+            idx, c = fp.tap(k)
+            x = c[:, :2] * n
+            flags[idx] |= np.any(np.abs(x - np.round(x)) <= 4 * EPS * n, axis=-1)
+    return np.full(np.shape(s.out), own), flags.reshape(shape)
+
+
+def _levels_read(tex, node) -> tuple:
+    """The levels a sample node can read: level 0 alone without mip-mapping (no chain is built)."""
+    return (tex.level(0),) if node.attr("mip") == "none" else tex.levels
+
+
+def _sample_hardware(s: Site, tex) -> np.ndarray:
+    """What a hardware sample (the GL sampler, ``hardware: true``) may differ from the definition
+    by, per pixel and channel: :func:`texgraph.textures.hardware.disagreement`."""
+    n = COORD_WIDTH[tex.kind]
+    c = np.asarray(s.args[0], dtype=np.float64)
+    coords = [c] if n == 1 else [c[..., i] for i in range(n)]
+    d = np.asarray(hardware.disagreement(tex, sampler(s.node), coords), dtype=np.float64)
+    out = np.zeros(np.shape(s.out))
+    if d.ndim == 0:
+        out[...] = d
+    else:
+        out[..., :tex.channels] = d  # the channels the image lacks are constants (0, alpha 1)
+    return out
+
+
+def sample_error(s: Site):
+    node = s.node
+    tex = node.attr("tex").texture
+    if node.attr("hardware", False):  # the explicit path's rule, plus what the GPU's sampler may add
+        own, flags = _sample_explicit(s, tex)
+        return own + _sample_hardware(s, tex), flags
+    return _sample_explicit(s, tex)
+
+
+def _sample_explicit(s: Site, tex):
+    node = s.node
+    if tex.kind == "cube":
+        return _sample_cube(s, tex)
+    texels = np.concatenate([lv.reshape(-1) for lv in _levels_read(tex, node)] + [np.asarray(node.attr("border"), float)])
+    r, m = float(np.ptp(texels)), float(np.max(np.abs(texels)))
+    dims = {"1d": 1, "2d": 2, "3d": 3, "2darray": 2}[tex.kind]
+    own = 8 * 2.0**-24 * m * int(node.attr("aniso"))
+    if node.attr("filter") == "sharp":
+        own += dims * 0.5 * TEX_COS_ABS * r
+    if node.attr("mip") == "linear":
+        own += 0.5 * TEX_LOG2_ABS * r
+    return np.full(np.shape(s.out), own), None
+
+
+# Ops whose disagreement is derived here (docs/crosscheck.md has the table).  Every
+# 'transcendental' op needs an entry; other ops without one use their accuracy class.
+
+
 op("sample",
    "sample(tex: texture, uv: T, ddx: T = 0, ddy: T = 0, wrap: enum(repeat|mirror|clamp|border) = repeat, "
    "filter: enum(nearest|bilinear|bicubic|sharp|smooth) = bilinear, mip: enum(none|nearest|linear) = linear, "
@@ -159,5 +269,11 @@ under essl300) and mip none, nearest or linear. The interpreter evaluates the ex
 `dx(sample(...))` (and `dy`) is the difference of two lookups half a pixel either side at the same
 footprint, `sample(uv + ½·dx(uv)) − sample(uv − ½·dx(uv))` (docs/derivatives.md): what bump
 mapping from a height map needs.""",
-   numpy=_sample_numpy, glsl=_sample_glsl, family=F, derivative_doc=('`sample(tex, c, ddx, ddy)`', '`sample(c + ½·dc) − sample(c − ½·dc)` at the same `ddx`, `ddy`: [a difference across the pixel](#sample)', 'none: every lookup is finite'), accuracy="transcendental", check_attrs=_check,
+   numpy=_sample_numpy, glsl=_sample_glsl, family=F,
+   error=sample_error,
+   derivative_doc=('`sample(tex, c, ddx, ddy)`',
+                   '`sample(c + ½·dc) − sample(c − ½·dc)` at the same `ddx`, `ddy`: [a difference across '
+                   'the pixel](#sample)',
+                   'none: every lookup is finite'),
+   accuracy="transcendental", check_attrs=_check,
    derivative=_sample_derivative)

@@ -29,6 +29,7 @@ from ..ir import Node, NodeBuilder
 from ..types import BOOL, FLOAT, VEC2, VEC3
 from ..textures.faces import cube_face_coords, dominant_axis
 from .math import _normalize
+from . import precision as P
 from .registry import composite, op
 
 F = "mapping"
@@ -297,7 +298,13 @@ over y and y over x (z when |z| ≥ max(|x|, |y|), else y when |y| ≥ |x|, else
 Mesa's llvmpipe and of Direct3D 10; the face's sign is the major component's (a tie between +x
 and −x is not possible). At a tie the two faces' coordinates meet, at s or t of 0 or 1. The zero
 vector, a three-way tie, gives +Z at its centre: (½, ½, 4).""",
-   numpy=_cube_face, glsl="tg_cube_face({dir})", helpers=("cube_face",), family=F, derivative_doc=('`cube_face(r)`', "`½(sc′ − (sc/m)·m′)/m` for s and t, with (sc, tc, m) the face's signed permutation of r; the face index 0", 'the zero vector: 0; a change of face is a jump of the value only'), effect=PROJECTION,
+   numpy=_cube_face, glsl="tg_cube_face({dir})", helpers=("cube_face",), family=F,
+   error=P.cube_face_error,
+   derivative_doc=('`cube_face(r)`',
+                   "`½(sc′ − (sc/m)·m′)/m` for s and t, with (sc, tc, m) the face's signed permutation of "
+                   'r; the face index 0',
+                   'the zero vector: 0; a change of face is a jump of the value only'),
+   effect=PROJECTION,
    derivative=_cube_face_d)
 
 
@@ -322,7 +329,12 @@ not GLSL's `reflect(I, N)`, which takes the incident direction I = −v:
 `reflection(v, n) = reflect(−v, n)`. `n` is normalised first (the stable form), so it need not
 have unit length; r has v's length. At grazing incidence (v ⟂ n) r = −v; a zero normal gives
 r = −v too (no surface to mirror in).""",
-   numpy=_reflection, glsl="tg_reflection({v}, {n})", helpers=("reflection",), family=F, derivative_doc=('`reflection(v, n)`', 'that of `2n̂(n̂·v) − v`, `n̂ = normalize(n)`', "`n = 0`: as `normalize`'s"), effect=PROJECTION,
+   numpy=_reflection, glsl="tg_reflection({v}, {n})", helpers=("reflection",), family=F,
+   error=P.reflection_error,
+   derivative_doc=('`reflection(v, n)`',
+                   'that of `2n̂(n̂·v) − v`, `n̂ = normalize(n)`',
+                   "`n = 0`: as `normalize`'s"),
+   effect=PROJECTION,
    derivative=_reflection_d)
 
 
@@ -367,7 +379,12 @@ planes share equally. The weights depend only on n's direction. A zero normal gi
 Sample a texture on each plane with `box_uv(p, n, plane: x)` (and y, z) and sum the three
 results times these weights.""",
    numpy=_triplanar_weights, glsl="tg_triplanar_weights({n}, {blend})", helpers=("triplanar_weights",),
-   family=F, derivative_doc=('`triplanar_weights(n, blend)`', "the blended weights' formula where `blend > 0`; 0 for the hard choice", 'a change of the hard choice: 0'), effect=PROJECTION,
+   family=F,
+   error=P.triplanar_weights_error,
+   derivative_doc=('`triplanar_weights(n, blend)`',
+                   "the blended weights' formula where `blend > 0`; 0 for the hard choice",
+                   'a change of the hard choice: 0'),
+   effect=PROJECTION,
    derivative=_triplanar_weights_d)
 
 
@@ -398,7 +415,11 @@ reads unmirrored seen from outside (looking along −n), v up on the side faces:
 n's largest |component| with ties going to z over y over x (as `cube_face`), a hard choice. With
 `plane: x`, `y` or `z` the plane is fixed and n's sign on that axis picks the side (+0 and −0
 count as +): the three uv's that `triplanar_weights` blends. One unit of p is one repeat.""",
-   numpy=_box_uv, glsl=_box_uv_glsl, helpers=("box_plane",), family=F, derivative_doc=('`box_uv(p, n, plane)`', "`box_uv(dp, n)`: the chosen plane's two coordinates of dp", 'a change of plane is a jump of the value only'), effect=PROJECTION, accuracy="exact",
+   numpy=_box_uv, glsl=_box_uv_glsl, helpers=("box_plane",), family=F,
+   derivative_doc=('`box_uv(p, n, plane)`',
+                   "`box_uv(dp, n)`: the chosen plane's two coordinates of dp",
+                   'a change of plane is a jump of the value only'),
+   effect=PROJECTION, accuracy="exact",
    derivative=lambda d, node, dargs: None if dargs[0] is None else d.op(
        "box_uv", (dargs[0], node.args[1]), VEC2, plane=node.attr("plane")))
 
@@ -423,5 +444,9 @@ without vertex seams", JGT 2012). On a tie the plain `fract(u)` is taken.
 texgraph's own derivatives (`dx`, `dy`, `filterwidth`) are analytic: they do not see the jump,
 so the footprint of `spherical(p).x` is already small along the seam and needs no fix. This op
 is for footprints measured between pixels. Its derivative is u's.""",
-   numpy=_tarini, glsl="({w0} <= {w1} ? fract({u}) : fract({u} + 0.5) - 0.5)", family=F, derivative_doc=('`tarini(u, w0, w1)`', '`du` (both candidates are u plus a constant)', "at the candidates' jumps: `du`"), effect=PROJECTION, accuracy="exact",
+   numpy=_tarini, glsl="({w0} <= {w1} ? fract({u}) : fract({u} + 0.5) - 0.5)", family=F,
+   derivative_doc=('`tarini(u, w0, w1)`',
+                   '`du` (both candidates are u plus a constant)',
+                   "at the candidates' jumps: `du`"),
+   effect=PROJECTION, accuracy="exact",
    derivative=lambda d, node, dargs: dargs[0])

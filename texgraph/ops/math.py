@@ -6,6 +6,7 @@ import numpy as np
 
 from ..ir import Node, NodeBuilder
 from ..types import FLOAT
+from . import precision as P
 from .registry import PIECEWISE_CONSTANT, composite, op
 
 F = "math"
@@ -26,7 +27,9 @@ def _mix_d(d, node, dargs):
 
 op("mix", "mix(a: T, b: T, t: T) -> T",
    """Linear blend `a·(1 − t) + b·t`, GLSL's `mix`; `t` outside [0, 1] extrapolates.""",
-   numpy=lambda ev, a, b, t: a * (1 - t) + b * t, glsl="mix({a}, {b}, {t})", family=F, derivative_doc=('`mix(a, b, t)`', '`da·(1 − t) + db·t + (b − a)·dt`', ''),
+   numpy=lambda ev, a, b, t: a * (1 - t) + b * t, glsl="mix({a}, {b}, {t})", family=F,
+   error=P.mix_error,
+   derivative_doc=('`mix(a, b, t)`', '`da·(1 − t) + db·t + (b − a)·dt`', ''),
    derivative=_mix_d)
 
 
@@ -41,12 +44,18 @@ def _clamp_d(d, node, dargs):
 op("clamp", "clamp(x: N, lo: N, hi: N) -> N",
    """`min(max(x, lo), hi)`. Defined also when `lo > hi` (the result is `hi`), where GLSL's `clamp`
 is undefined.""",
-   numpy=lambda ev, x, lo, hi: np.minimum(np.maximum(x, lo), hi), glsl="min(max({x}, {lo}), {hi})", family=F, derivative_doc=('`clamp(x, lo, hi)`', "as `min(max(x, lo), hi)`: `dx` strictly inside, else the bound's", "on a bound: the bound's (0 for constants)"),
+   numpy=lambda ev, x, lo, hi: np.minimum(np.maximum(x, lo), hi), glsl="min(max({x}, {lo}), {hi})", family=F,
+   error=P.exact_result,
+   derivative_doc=('`clamp(x, lo, hi)`',
+                   "as `min(max(x, lo), hi)`: `dx` strictly inside, else the bound's",
+                   "on a bound: the bound's (0 for constants)"),
    accuracy="exact",
    derivative=_clamp_d)
 
 op("step", "step(edge: T, x: T) -> T", """`0` where `x < edge`, else `1` (GLSL's `step`).""",
-   numpy=lambda ev, edge, x: np.where(x < edge, 0, 1), glsl="step({edge}, {x})", family=F, derivative_doc=('`step`, `floor`, `ceil`, `sign`', '0', 'at the jumps: 0'), accuracy="exact",
+   numpy=lambda ev, edge, x: np.where(x < edge, 0, 1), glsl="step({edge}, {x})", family=F,
+   error=P.exact_result,
+   derivative_doc=('`step`, `floor`, `ceil`, `sign`', '0', 'at the jumps: 0'), accuracy="exact",
    derivative=PIECEWISE_CONSTANT)
 
 
@@ -72,19 +81,28 @@ op("smoothstep", "smoothstep(e0: T, e1: T, x: T) -> T",
    """Hermite step `t²(3 − 2t)` with `t = clamp((x − e0)/(e1 − e0), 0, 1)`. With equal edges it is
 `step(e0, x)`; with `e0 > e1` it follows the same formula (a falling step). GLSL leaves both
 undefined.""",
-   numpy=_smoothstep, glsl="tg_smoothstep({e0}, {e1}, {x})", helpers=("smoothstep",), family=F, derivative_doc=('`smoothstep(e0, e1, x)`', "`6t(1 − t)·dt`, `t`'s quotient rule", 'outside the edges 0 (the product is divided last, never 0·∞); equal edges 0 (a step)'),
+   numpy=_smoothstep, glsl="tg_smoothstep({e0}, {e1}, {x})", helpers=("smoothstep",), family=F,
+   error=P.smoothstep_error,
+   derivative_doc=('`smoothstep(e0, e1, x)`',
+                   "`6t(1 − t)·dt`, `t`'s quotient rule",
+                   'outside the edges 0 (the product is divided last, never 0·∞); equal edges 0 (a step)'),
    derivative=_smoothstep_d)
 
 op("fract", "fract(x: T) -> T", """`x − ⌊x⌋` (GLSL's `fract`); `fract(-0.25) = 0.75`. In [0, 1), but for a
 tiny negative `x` (in float32, −2⁻²⁵ ≤ x < 0), where `1 + x` rounds to 1 as in GLSL's formula
 (`fract(-1e-9) = 1`).""",
-   numpy=lambda ev, x: x - np.floor(x), glsl="fract({x})", family=F, derivative_doc=('`fract(x)`', '`dx`', 'at the jumps: `dx` (the slope on either side)'), accuracy="exact",
+   numpy=lambda ev, x: x - np.floor(x), glsl="fract({x})", family=F,
+   derivative_doc=('`fract(x)`', '`dx`', 'at the jumps: `dx` (the slope on either side)'), accuracy="exact",
    derivative=lambda d, node, dargs: dargs[0])
 op("floor", "floor(x: T) -> T", """Largest integer ≤ x.""", numpy=lambda ev, x: np.floor(x),
-   glsl="floor({x})", family=F, derivative_doc=('`step`, `floor`, `ceil`, `sign`', '0', 'at the jumps: 0'), accuracy="exact",
+   glsl="floor({x})", family=F,
+   error=P.exact_result,
+   derivative_doc=('`step`, `floor`, `ceil`, `sign`', '0', 'at the jumps: 0'), accuracy="exact",
    derivative=PIECEWISE_CONSTANT)
 op("ceil", "ceil(x: T) -> T", """Smallest integer ≥ x.""", numpy=lambda ev, x: np.ceil(x),
-   glsl="ceil({x})", family=F, derivative_doc=('`step`, `floor`, `ceil`, `sign`', '0', 'at the jumps: 0'), accuracy="exact",
+   glsl="ceil({x})", family=F,
+   error=P.exact_result,
+   derivative_doc=('`step`, `floor`, `ceil`, `sign`', '0', 'at the jumps: 0'), accuracy="exact",
    derivative=PIECEWISE_CONSTANT)
 
 
@@ -112,14 +130,20 @@ op("mod", "mod(x: T, y: T) -> T",
 defined as 0, and so is `mod(x, y)` where `x/y` overflows (GLSL's formula gives ±inf or NaN there;
 the true value is smaller than `|y|`, which the precision cannot resolve next to `x`). The `%`
 operator is this op.""",
-   numpy=_mod, glsl="tg_mod({x}, {y})", helpers=("mod",), family=F, derivative_doc=('`mod(x, y)`', '`dx − dy·⌊x/y⌋`', 'jumps: as `fract`; `y = 0` and where `x/y` overflows: 0, as mod is there'),
+   numpy=_mod, glsl="tg_mod({x}, {y})", helpers=("mod",), family=F,
+   error=P.mod_error,
+   derivative_doc=('`mod(x, y)`',
+                   '`dx − dy·⌊x/y⌋`',
+                   'jumps: as `fract`; `y = 0` and where `x/y` overflows: 0, as mod is there'),
    derivative=_mod_d)
 
 op("abs", "abs(x: N) -> N", """Absolute value.""", numpy=lambda ev, x: np.abs(x), glsl="abs({x})",
-   family=F, derivative_doc=('`abs(x)`', '`sign(x)·dx`', '`x = 0`: 0'), accuracy="exact",
+   family=F, error=P.exact_result, derivative_doc=('`abs(x)`', '`sign(x)·dx`', '`x = 0`: 0'), accuracy="exact",
    derivative=lambda d, node, dargs: d.mul(d.op("sign", node.args, node.type), dargs[0]))
 op("sign", "sign(x: N) -> N", """−1, 0 or 1 (GLSL's `sign`: `sign(0) = 0`).""",
-   numpy=lambda ev, x: np.sign(x), glsl="sign({x})", family=F, derivative_doc=('`step`, `floor`, `ceil`, `sign`', '0', 'at the jumps: 0'), accuracy="exact",
+   numpy=lambda ev, x: np.sign(x), glsl="sign({x})", family=F,
+   error=P.exact_result,
+   derivative_doc=('`step`, `floor`, `ceil`, `sign`', '0', 'at the jumps: 0'), accuracy="exact",
    derivative=PIECEWISE_CONSTANT)
 
 
@@ -130,10 +154,16 @@ def _min_d(d, node, dargs):
 
 
 op("min", "min(a: N, b: N) -> N", """The smaller of `a` and `b`, per component.""",
-   numpy=lambda ev, a, b: np.minimum(a, b), glsl="min({a}, {b})", family=F, derivative_doc=('`min(a, b)`, `max(a, b)`', 'the derivative of the one chosen', "a tie: `b`'s"), accuracy="exact",
+   numpy=lambda ev, a, b: np.minimum(a, b), glsl="min({a}, {b})", family=F,
+   error=P.exact_result,
+   derivative_doc=('`min(a, b)`, `max(a, b)`', 'the derivative of the one chosen', "a tie: `b`'s"),
+   accuracy="exact",
    derivative=_min_d)
 op("max", "max(a: N, b: N) -> N", """The larger of `a` and `b`, per component.""",
-   numpy=lambda ev, a, b: np.maximum(a, b), glsl="max({a}, {b})", family=F, derivative_doc=('`min(a, b)`, `max(a, b)`', 'the derivative of the one chosen', "a tie: `b`'s"), accuracy="exact",
+   numpy=lambda ev, a, b: np.maximum(a, b), glsl="max({a}, {b})", family=F,
+   error=P.exact_result,
+   derivative_doc=('`min(a, b)`, `max(a, b)`', 'the derivative of the one chosen', "a tie: `b`'s"),
+   accuracy="exact",
    derivative=lambda d, node, dargs: d.select_lt(node.args[1], node.args[0], *dargs))
 
 
@@ -166,7 +196,13 @@ op("pow", "pow(x: T, y: T) -> T",
    """`xʸ`. Defined everywhere GLSL's `pow` is not: `pow(x, 0) = 1`, `pow(0, y) = 0` for y ≠ 0
 (also y < 0, so the result stays finite), and for `x < 0` the real power `(−1)ʸ·|x|ʸ` when `y` is
 an integer, else 0 (as OSL's `safe_pow`).""",
-   numpy=_pow, glsl="tg_pow({x}, {y})", helpers=("pow",), family=F, derivative_doc=('`pow(x, y)`', '`y·pow(x, y − 1)·dx + pow(x, y)·ln x·dy` (the `dy` term only for `x > 0`)', "`x = 0`: `dx` for `y = 1`, else 0 (finite for `y < 1` too, as `pow(0, y)` is); `x < 0`: the integer power's slope, 0 for non-integer `y` (where pow is 0)"), accuracy="transcendental",
+   numpy=_pow, glsl="tg_pow({x}, {y})", helpers=("pow",), family=F,
+   error=P.pow_error,
+   derivative_doc=('`pow(x, y)`',
+                   '`y·pow(x, y − 1)·dx + pow(x, y)·ln x·dy` (the `dy` term only for `x > 0`)',
+                   '`x = 0`: `dx` for `y = 1`, else 0 (finite for `y < 1` too, as `pow(0, y)` is); `x < 0`:'
+                   " the integer power's slope, 0 for non-integer `y` (where pow is 0)"),
+   accuracy="transcendental",
    derivative=_pow_d)
 
 
@@ -176,10 +212,14 @@ def _sqrt_d(d, node, dargs):
 
 
 op("sqrt", "sqrt(x: T) -> T", """Square root; `sqrt(x) = 0` for x < 0.""",
-   numpy=lambda ev, x: np.sqrt(np.maximum(x, 0)), glsl="sqrt(max({x}, 0.0))", family=F, derivative_doc=('`sqrt(x)`', '`dx/(2√x)`', '`x ≤ 0`: 0 (finite at 0)'),
+   numpy=lambda ev, x: np.sqrt(np.maximum(x, 0)), glsl="sqrt(max({x}, 0.0))", family=F,
+   error=P.relative(5),
+   derivative_doc=('`sqrt(x)`', '`dx/(2√x)`', '`x ≤ 0`: 0 (finite at 0)'),
    derivative=_sqrt_d)
 op("exp", "exp(x: T) -> T", """`eˣ`; overflows to +inf past x ≈ 88.7 in float32, as IEEE says.""",
-   numpy=lambda ev, x: np.exp(x), glsl="exp({x})", family=F, derivative_doc=('`exp(x)`', '`exp(x)·dx`', ''), accuracy="transcendental",
+   numpy=lambda ev, x: np.exp(x), glsl="exp({x})", family=F,
+   error=P.exp_error,
+   derivative_doc=('`exp(x)`', '`exp(x)·dx`', ''), accuracy="transcendental",
    derivative=lambda d, node, dargs: d.mul(node.id, dargs[0]))
 
 
@@ -192,14 +232,18 @@ def _log_d(d, node, dargs):
 op("log", "log(x: T) -> T",
    """Natural logarithm; for `x` below the smallest normal float (`1.1755e-38`, zero and negatives
 included) it is `log(1.1755e-38) ≈ −87.34`, so the result stays finite.""",
-   numpy=lambda ev, x: np.log(np.maximum(x, FLT_MIN)), glsl="log(max({x}, 1.17549435e-38))", family=F, derivative_doc=('`log(x)`', '`dx/x`', 'below 2⁻¹²⁶, where log is clamped: 0'),
+   numpy=lambda ev, x: np.log(np.maximum(x, FLT_MIN)), glsl="log(max({x}, 1.17549435e-38))", family=F,
+   error=P.log_error,
+   derivative_doc=('`log(x)`', '`dx/x`', 'below 2⁻¹²⁶, where log is clamped: 0'),
    accuracy="transcendental",
    derivative=_log_d)
-op("sin", "sin(x: T) -> T", """Sine (radians).""", numpy=lambda ev, x: np.sin(x), glsl="sin({x})", family=F, derivative_doc=('`sin(x)`', '`cos(x)·dx`', ''),
+op("sin", "sin(x: T) -> T", """Sine (radians).""", numpy=lambda ev, x: np.sin(x), glsl="sin({x})", family=F,
+   error=P.sin_cos_error,
+   derivative_doc=('`sin(x)`', '`cos(x)·dx`', ''),
    accuracy="transcendental",
    derivative=lambda d, node, dargs: d.mul(d.op("cos", node.args, node.type), dargs[0]))
 op("cos", "cos(x: T) -> T", """Cosine (radians).""", numpy=lambda ev, x: np.cos(x), glsl="cos({x})",
-   family=F, derivative_doc=('`cos(x)`', '`−sin(x)·dx`', ''), accuracy="transcendental",
+   family=F, error=P.sin_cos_error, derivative_doc=('`cos(x)`', '`−sin(x)·dx`', ''), accuracy="transcendental",
    derivative=lambda d, node, dargs: d.mul(d.neg(d.op("sin", node.args, node.type)), dargs[0]))
 
 
@@ -209,7 +253,9 @@ def _tan_d(d, node, dargs):
 
 
 op("tan", "tan(x: T) -> T", """Tangent (radians).""", numpy=lambda ev, x: np.tan(x), glsl="tan({x})",
-   family=F, derivative_doc=('`tan(x)`', '`(1 + tan²x)·dx` (from the result: no `1/cos²`)', ''), accuracy="transcendental",
+   family=F,
+   error=P.tan_error,
+   derivative_doc=('`tan(x)`', '`(1 + tan²x)·dx` (from the result: no `1/cos²`)', ''), accuracy="transcendental",
    derivative=_tan_d)
 
 
@@ -231,7 +277,12 @@ def _atan2_d(d, node, dargs):
 op("atan2", "atan2(y: T, x: T) -> T",
    """Angle of the point (x, y) in (−π, π] (GLSL's two-argument `atan`). On the x axis (y = 0, either
 sign of zero) it is π for x < 0 and 0 otherwise, so `atan2(0, 0) = 0` and the seam is one-sided.""",
-   numpy=_atan2, glsl="tg_atan2({y}, {x})", helpers=("atan2",), family=F, derivative_doc=('`atan2(y, x)`', '`(x·dy − y·dx)/(x² + y²)`, with `x`, `y` divided by `m = max(|x|, |y|)` first', 'the origin: 0; the seam (y = 0, x < 0) is a jump of the value only'), accuracy="transcendental",
+   numpy=_atan2, glsl="tg_atan2({y}, {x})", helpers=("atan2",), family=F,
+   error=P.atan2_error,
+   derivative_doc=('`atan2(y, x)`',
+                   '`(x·dy − y·dx)/(x² + y²)`, with `x`, `y` divided by `m = max(|x|, |y|)` first',
+                   'the origin: 0; the seam (y = 0, x < 0) is a jump of the value only'),
+   accuracy="transcendental",
    derivative=_atan2_d)
 
 
@@ -263,7 +314,11 @@ def _length_of(d, v, dv):
 op("length", "length(v: T) -> float",
    """Euclidean length, computed as `m·|v/m|` with `m = max|vᵢ|` so that it neither overflows for
 huge vectors nor underflows for tiny ones; `length(0) = 0`.""",
-   numpy=_length, glsl=_length_glsl, family=F, derivative_doc=('`length(v)`, `distance(a, b)`', '`normalize(v)·dv` (`sign(v)·dv` for a scalar), `v = a − b`', '`v = 0`: 0'),
+   numpy=_length, glsl=_length_glsl, family=F,
+   error=P.length_error(0),
+   derivative_doc=('`length(v)`, `distance(a, b)`',
+                   '`normalize(v)·dv` (`sign(v)·dv` for a scalar), `v = a − b`',
+                   '`v = 0`: 0'),
    derivative=_length_d)
 
 
@@ -285,11 +340,17 @@ def _distance_d(d, node, dargs):
 
 
 op("distance", "distance(a: T, b: T) -> float", """`length(a − b)`, with length's stable form.""",
-   numpy=_distance, glsl=_distance_glsl, family=F, derivative_doc=('`length(v)`, `distance(a, b)`', '`normalize(v)·dv` (`sign(v)·dv` for a scalar), `v = a − b`', '`v = 0`: 0'),
+   numpy=_distance, glsl=_distance_glsl, family=F,
+   error=P.length_error(1),
+   derivative_doc=('`length(v)`, `distance(a, b)`',
+                   '`normalize(v)·dv` (`sign(v)·dv` for a scalar), `v = a − b`',
+                   '`v = 0`: 0'),
    derivative=_distance_d)
 
 op("dot", "dot(a: V, b: V) -> float", """Dot product `Σ aᵢbᵢ`.""",
-   numpy=lambda ev, a, b: np.sum(a * b, axis=-1), glsl="dot({a}, {b})", family=F, derivative_doc=('`dot`, `cross`', 'product rules', ''),
+   numpy=lambda ev, a, b: np.sum(a * b, axis=-1), glsl="dot({a}, {b})", family=F,
+   error=P.dot_error,
+   derivative_doc=('`dot`, `cross`', 'product rules', ''),
    derivative=lambda d, node, dargs: d.add(d.dot(dargs[0], node.args[1]), d.dot(node.args[0], dargs[1])))
 
 
@@ -308,7 +369,7 @@ def _cross_d(d, node, dargs):
 
 
 op("cross", "cross(a: vec3, b: vec3) -> vec3", """Cross product `a × b`.""", numpy=_cross,
-   glsl="cross({a}, {b})", family=F, derivative_doc=('`dot`, `cross`', 'product rules', ''),
+   glsl="cross({a}, {b})", family=F, error=P.cross_error, derivative_doc=('`dot`, `cross`', 'product rules', ''),
    derivative=_cross_d)
 
 
@@ -328,7 +389,9 @@ def _normalize_d(d, node, dargs):
 op("normalize", "normalize(v: V) -> V",
    """`v/|v|`, scaled by the largest component first (stable for huge and tiny vectors).
 `normalize(0)` is the zero vector, where GLSL's is undefined.""",
-   numpy=_normalize, glsl="tg_normalize({v})", helpers=("normalize",), family=F, derivative_doc=('`normalize(v)`', '`(dv − n·(n·dv))/length(v)`, `n` the result', '`v = 0`: 0'),
+   numpy=_normalize, glsl="tg_normalize({v})", helpers=("normalize",), family=F,
+   error=P.normalize_error,
+   derivative_doc=('`normalize(v)`', '`(dv − n·(n·dv))/length(v)`, `n` the result', '`v = 0`: 0'),
    derivative=_normalize_d)
 
 

@@ -252,7 +252,8 @@ op("cell_noise", "cell_noise(p: P) -> float",
 
 White noise constant over each cell (OSL's `cellnoise`); the same bits on every backend. Cells are
 `⌊p⌋` clamped to [−2³¹, 2³¹ − 128].""",
-   numpy=lambda ev, p: cell_noise(p), glsl="tg_cell_noise({p})", helpers=("cell_noise",), family=F, derivative_doc=('`cell_noise`, `checker`', '0', 'at cell faces: 0'),
+   numpy=lambda ev, p: cell_noise(p), glsl="tg_cell_noise({p})", helpers=("cell_noise",), family=F,
+   derivative_doc=('`cell_noise`, `checker`', '0', 'at cell faces: 0'),
    accuracy="exact",
    derivative=PIECEWISE_CONSTANT)
 
@@ -267,7 +268,8 @@ Lipschitz constant ≤ 3·1.5·2 = 9 (|ω′| ≤ 1.5, |Δr| < 2 per axis).
 Accuracy: at a float32 point, within 52·2⁻²⁴ of float64 at any magnitude (the fractional part
 p − ⌊p⌋ is exact); a point computed in float32 adds 9 times its error (the float32 spacing at |p|
 is 2⁻⁷ at 10⁵).""",
-   numpy=lambda ev, p: value_noise(p), glsl="tg_value_noise({p})", helpers=("value_noise",), family=F, derivative_doc=('`perlin(p)`, `value_noise(p)`', '`∇noise(p)·dp`, with the analytic gradients below', ''),
+   numpy=lambda ev, p: value_noise(p), glsl="tg_value_noise({p})", helpers=("value_noise",), family=F,
+   derivative_doc=('`perlin(p)`, `value_noise(p)`', '`∇noise(p)·dp`, with the analytic gradients below', ''),
    accuracy="noise",
    derivative=_chain("value_noise_gradient"))
 
@@ -283,7 +285,9 @@ rounding. Lipschitz constant ≤ 3·(1.875·4 + 1) = 25.5 (|s′| ≤ 1.875, |gr
 Accuracy: at a float32 point, within 550·2⁻²⁴ of float64 at any magnitude (the fractional part
 p − ⌊p⌋ is exact); a point computed in float32 adds 25.5 times its error (the float32 spacing at
 |p| is 2⁻⁷ at 10⁵).""",
-   numpy=lambda ev, p: perlin(p), glsl="tg_perlin({p})", helpers=("perlin",), family=F, derivative_doc=('`perlin(p)`, `value_noise(p)`', '`∇noise(p)·dp`, with the analytic gradients below', ''), accuracy="noise",
+   numpy=lambda ev, p: perlin(p), glsl="tg_perlin({p})", helpers=("perlin",), family=F,
+   derivative_doc=('`perlin(p)`, `value_noise(p)`', '`∇noise(p)·dp`, with the analytic gradients below', ''),
+   accuracy="noise",
    derivative=_chain("perlin_gradient"))
 
 _SECOND = "noise has first derivatives only (a derivative of a noise's derivative is not available)"

@@ -42,7 +42,8 @@ op("checker", "checker(p: P) -> float",
 `mod` is GLSL's (`x − 2⌊x/2⌋`), which is 0 or 1 also for negative coordinates
 (`checker((-0.5, 0, 0)) = 1`). It is computed as the sum of the three coordinates' parities, which
 is exact at every magnitude.""",
-   numpy=_checker, glsl="tg_checker({p})", helpers=("checker",), family=F, derivative_doc=('`cell_noise`, `checker`', '0', 'at cell faces: 0'), accuracy="exact",
+   numpy=_checker, glsl="tg_checker({p})", helpers=("checker",), family=F,
+   derivative_doc=('`cell_noise`, `checker`', '0', 'at cell faces: 0'), accuracy="exact",
    derivative=PIECEWISE_CONSTANT)
 
 
@@ -63,7 +64,8 @@ op("gradient", "gradient(p: P, axis: vec3 = (0, 1, 0)) -> float",
 
 With the default axis it is the plain sawtooth `y − ⌊y⌋`; `axis: (1, 0, 0)` runs along x, a longer axis
 repeats more often. Along a coordinate axis it is exact.""",
-   numpy=_gradient, glsl="tg_gradient({p}, {axis})", helpers=("gradient",), family=F, derivative_doc=('`gradient(p, axis)`', '`dp·axis + p·d axis`', 'at the jumps: as `fract`'),
+   numpy=_gradient, glsl="tg_gradient({p}, {axis})", helpers=("gradient",), family=F,
+   derivative_doc=('`gradient(p, axis)`', '`dp·axis + p·d axis`', 'at the jumps: as `fract`'),
    derivative=_gradient_d)
 
 

@@ -125,6 +125,9 @@ class OpDef:
     # :class:`texgraph.ir.NodeBuilder` over the graph being expanded, ``node`` the composite's
     # node (its type and attributes), ``args`` the ids of its arguments there.
     build: Callable[..., int] | None = None
+    # The cross-check's rule for this primitive (texgraph/ops/precision.py): how far its GLSL may
+    # be from its numpy on the same inputs.  None: its accuracy class decides.
+    error: Callable[..., Any] | None = None
     # The derivative rule in words, for docs/derivatives.md's table (generated from these):
     # (the op as written, its derivative, what it is where the op is not differentiable).
     derivative_doc: tuple[str, str, str] | None = None

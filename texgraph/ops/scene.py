@@ -50,7 +50,8 @@ op("roughness_from_smoothness", "roughness_from_smoothness(smoothness: T) -> T",
 Materials take roughness (GGX's α is roughness², docs/scenes.md); a map authored as smoothness, as
 Unity's and many scanned materials are, converts with this op.""",
    numpy=lambda ev, smoothness: np.clip(1 - smoothness, 0, 1),
-   glsl="clamp(1.0 - {smoothness}, 0.0, 1.0)", family=F, derivative_doc=('`roughness_from_smoothness(s)`', '`−ds` inside (0, 1)', 'where the clamp holds: 0'),
+   glsl="clamp(1.0 - {smoothness}, 0.0, 1.0)", family=F,
+   derivative_doc=('`roughness_from_smoothness(s)`', '`−ds` inside (0, 1)', 'where the clamp holds: 0'),
    derivative=lambda d, node, dargs: _clamped_d(d, node, dargs))
 
 
@@ -67,7 +68,10 @@ op("normal_from_map", "normal_from_map(rgb: vec3) -> vec3",
 
 Normal maps store x, y, z in [−1, 1] as colours in [0, 1] (read them as data: `texture n: 2d =
 "..." (data)`); the result is what a material's `normal` channel takes.""",
-   numpy=_decode_normal, helpers=("decode_normal",), glsl="tg_decode_normal({rgb})", family=F, derivative_doc=('`normal_from_map(rgb)`', '`(dm − n(n·dm))/|m|`, `m = 2·rgb − 1`, `n` the result', '`m = 0`: 0'),
+   numpy=_decode_normal, helpers=("decode_normal",), glsl="tg_decode_normal({rgb})", family=F,
+   derivative_doc=('`normal_from_map(rgb)`',
+                   '`(dm − n(n·dm))/|m|`, `m = 2·rgb − 1`, `n` the result',
+                   '`m = 0`: 0'),
    derivative=lambda d, node, dargs: _decode_normal_d(d, node, dargs))
 
 
