@@ -94,8 +94,7 @@ def test_every_op_is_complete():
         # (dx, dy and filterwidth are what the derive pass lowers, innermost first)
         assert op.derivative is not None or name in LOWERED, f"primitive {name} has no derivative rule"
         assert op.accuracy in ("exact", "arith", "transcendental", "noise"), name
-        for spec in op.helpers:  # every GLSL helper an op names exists
-            helper = spec.partition("@")[0]
+        for helper in op.helpers:  # every GLSL helper an op names exists
             assert any(key[0] == helper for key in library()), f"{name}: GLSL helper {helper} missing"
 
 

@@ -98,9 +98,6 @@ class Graph:
         self.nodes.append(Node(nid, op, tuple(args), tuple(sorted(attrs.items())), type, span))
         return nid
 
-    def node(self, nid: int) -> Node:
-        return self.nodes[nid]
-
     def output_type(self, name: str) -> Type:
         return self.nodes[self.outputs[name]].type
 

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 
 @dataclass(frozen=True)
 class Type:
@@ -25,10 +27,6 @@ class Type:
         return self.base == "f"
 
     @property
-    def is_scalar(self) -> bool:
-        return self.width == 1
-
-    @property
     def is_color(self) -> bool:
         return self.name in ("color", "rgba")
 
@@ -40,12 +38,9 @@ class Type:
             return "bool"
         return "float" if self.width == 1 else f"vec{self.width}"
 
-    def with_width(self, width: int) -> "Type":
-        """The float type of ``width`` components, keeping colour-ness when the width allows."""
-        if self.is_color and width == self.width:
-            return self
-        return float_type(width)
 
+# The evaluation precisions: float32 mirrors GLSL's float, float64 is the reference.
+PRECISIONS = {"f32": np.float32, "f64": np.float64}
 
 FLOAT = Type("float", "f", 1)
 VEC2 = Type("vec2", "f", 2)

@@ -158,14 +158,8 @@ class Emitter:
     # ---- emission
     def _expr(self, node: Node, args: list[str]) -> str:
         opdef = get(node.op)
-        for spec in opdef.helpers:
-            name, _, src = spec.partition("@")
-            if src:
-                idx = [p.name for p in opdef.value_params].index(src)
-                t = self.arg_type(node, idx)
-            else:
-                t = node.type
-            self.helper(name, t, user=node.op)
+        for name in opdef.helpers:  # each instantiated for the node's type
+            self.helper(name, node.type, user=node.op)
         named = {p.name: a for p, a in zip(opdef.value_params, args)}
         named["*"] = args
         if callable(opdef.glsl):

@@ -15,8 +15,8 @@ import numpy as np
 from ..inputs import BAKE_ALIASES, BAKE_CONSTANTS
 from ..ir import Graph, Node
 from ..ops.evaluate import Eval, cast, eval_node
+from ..types import PRECISIONS
 
-DTYPES = {"f32": np.float32, "f64": np.float64}
 DEFAULT_TILE = 128 * 128
 
 
@@ -155,7 +155,7 @@ def evaluate(graph: Graph, width: int, height: int, *, outputs: list[str] | None
              progress: Callable[[int, int], None] | None = None) -> dict[str, np.ndarray]:
     """Render the named outputs (all by default) into ``(height, width, channels)`` arrays; row 0 is
     the top of the image.  ``extra``: renderer inputs, see :func:`bake_inputs`."""
-    dtype = DTYPES[precision]
+    dtype = PRECISIONS[precision]
     names = list(outputs or graph.outputs)
     roots = [graph.outputs[n] for n in names]
     order, last_use = schedule(graph, roots)

@@ -9,6 +9,7 @@ from typing import Callable
 import numpy as np
 
 from ..ir import Graph
+from ..types import PRECISIONS
 from . import gl, interp
 
 
@@ -18,7 +19,7 @@ class Backend:
 
     name = ""
     summary = ""
-    precisions: tuple[str, ...] = ("f32",)  # interp.DTYPES keys it renders in
+    precisions: tuple[str, ...] = ("f32",)  # the texgraph.types.PRECISIONS it renders in
     tiled = False  # takes a tile size (bounded memory)
     hardware_derivatives = False  # can compute dx/dy as the GPU's quad differences
     mesh_pass = "cpu"  # where a scene's mesh pass runs for it: 'cpu' (ray cast) or 'gl' (raster)
@@ -37,7 +38,7 @@ class Backend:
 class Cpu(Backend):
     name = "cpu"
     summary = "the numpy interpreter"
-    precisions = tuple(interp.DTYPES)
+    precisions = tuple(PRECISIONS)
     tiled = True
 
     def render(self, graph, width, height, *, params=None, extra=None, precision="f32", tile_pixels=None,

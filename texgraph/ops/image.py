@@ -25,7 +25,6 @@ F = "image"
 # Coordinate components per texture kind (a 2D array's layer is the third).
 COORD_WIDTH = {"1d": 1, "2d": 2, "3d": 3, "2darray": 3, "cube": 3}  # a cube map: a direction
 # Declaration settings that become defaults of these parameters of 'sample' ('hardware' is a flag).
-DEFAULTABLE = ("wrap", "filter", "mip", "hardware")
 # Axes that take a wrap mode of their own, per texture kind (a 2D array's layer has none).
 WRAP_AXES = {"1d": ("u",), "2d": ("u", "v"), "3d": ("u", "v", "w"), "2darray": ("u", "v")}
 

@@ -28,7 +28,7 @@ import numpy as np
 from ..ir import Node, NodeBuilder
 from ..types import BOOL, FLOAT, VEC2, VEC3
 from ..textures.faces import cube_face_coords, dominant_axis
-from .math import _normalize
+from .math import normalize_vectors
 from . import precision as P
 from .registry import composite, op
 
@@ -310,7 +310,7 @@ vector, a three-way tie, gives +Z at its centre: (½, ½, 4).""",
 
 # ================================================================ reflection
 def _reflection(ev, v, n):
-    m = _normalize(ev, n)
+    m = normalize_vectors(ev, n)
     return np.asarray(2 * _dot3(m, v))[..., None] * m - v
 
 

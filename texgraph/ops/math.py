@@ -373,7 +373,8 @@ op("cross", "cross(a: vec3, b: vec3) -> vec3", """Cross product `a × b`.""", nu
    derivative=_cross_d)
 
 
-def _normalize(ev, v):
+def normalize_vectors(ev, v):
+    """v/|v| per vector, scaled by the largest component first; the zero vector stays zero."""
     m = np.max(np.abs(v), axis=-1)
     safe = np.where(m == 0, 1, m)[..., None]
     w = v / safe
@@ -389,7 +390,7 @@ def _normalize_d(d, node, dargs):
 op("normalize", "normalize(v: V) -> V",
    """`v/|v|`, scaled by the largest component first (stable for huge and tiny vectors).
 `normalize(0)` is the zero vector, where GLSL's is undefined.""",
-   numpy=_normalize, glsl="tg_normalize({v})", helpers=("normalize",), family=F,
+   numpy=normalize_vectors, glsl="tg_normalize({v})", helpers=("normalize",), family=F,
    error=P.normalize_error,
    derivative_doc=('`normalize(v)`', '`(dv − n·(n·dv))/length(v)`, `n` the result', '`v = 0`: 0'),
    derivative=_normalize_d)

@@ -41,10 +41,6 @@ def analyse(graph: Graph) -> list[Effect]:
     seen: set = set()
     live = graph.reachable(graph.outputs.values())
     nodes = [n for n in graph.nodes if n.id in live]
-    users: dict[int, list[Node]] = {}
-    for n in nodes:
-        for a in n.args:
-            users.setdefault(a, []).append(n)
     for n in nodes:
         if n.op == "effect":
             _one(effects, seen, n.attr("name"), n)
@@ -65,7 +61,7 @@ def analyse(graph: Graph) -> list[Effect]:
         # tangent frame (listed as its own effect too); a bare dx/dy is named by its first user.
         askers = [n for n in nodes if (n.op == "sample" and any(graph.nodes[a].op != "const" for a in n.args[1:]))
                   or (n.op == "effect" and n.attr("name") == "tangent frame")]
-        askers = askers or users.get(seeds[0].id, [])[:1]
+        askers = askers or [graph.nodes[u] for u in graph.users()[seeds[0].id] if u in live][:1]
         name = f"derivatives (seeds {', '.join(sorted({s.attr('name') for s in seeds}))})"
         for n in askers:
             _one(effects, seen, name, n)

@@ -37,7 +37,8 @@ from typing import Sequence
 import numpy as np
 
 from .faces import cube_face_coords
-from .sampling import (PRECISIONS, Sampler, _axis, _radial, anisotropic_taps, finite_derivative,
+from ..types import PRECISIONS
+from .sampling import (Sampler, axis_taps, radial_weight, anisotropic_taps, finite_derivative,
                        select_levels)
 from .texture import Texture
 
@@ -112,7 +113,7 @@ def filter_level(level: np.ndarray, s: np.ndarray, t: np.ndarray, face: np.ndarr
     :func:`~texgraph.textures.sampling.filter_level`.  Returns ``(P, c)``."""
     F = s.dtype.type
     n = level.shape[1]
-    ax, ay = _axis(s, n, "clamp", filt), _axis(t, n, "clamp", filt)
+    ax, ay = axis_taps(s, n, "clamp", filt), axis_taps(t, n, "clamp", filt)
     if filt == "nearest":
         return level.astype(F, copy=False)[face, np.clip(ay.first, 0, n - 1), np.clip(ax.first, 0, n - 1)]
     count = s.shape[0]
@@ -122,7 +123,7 @@ def filter_level(level: np.ndarray, s: np.ndarray, t: np.ndarray, face: np.ndarr
         for i in range(ax.taps):
             fetched = texel(level, face, ax.first + i, ay.first + j, F)
             if filt == "smooth":
-                w = _radial(ax.offsets[i] * ax.offsets[i] + ay.offsets[j] * ay.offsets[j])
+                w = radial_weight(ax.offsets[i] * ax.offsets[i] + ay.offsets[j] * ay.offsets[j])
             else:
                 w = ax.weights[i] * ay.weights[j]
             wsum = wsum + w

@@ -33,6 +33,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ..types import PRECISIONS
 from .texture import Texture
 
 WRAPS = ("repeat", "mirror", "clamp", "border")
@@ -40,7 +41,6 @@ FILTERS = ("nearest", "bilinear", "bicubic", "sharp", "smooth")
 MIPS = ("none", "nearest", "linear")
 MAX_ANISOTROPY = 16
 DERIV_LIMIT = 2.0**32
-PRECISIONS = {"f32": np.float32, "f64": np.float64}
 _SPATIAL = {"1d": 1, "2d": 2, "3d": 3, "2darray": 2}
 
 
@@ -119,7 +119,7 @@ def _catmull_rom(s: np.ndarray) -> list[np.ndarray]:
             s * (s * (-1.5 * s + 2.0) + 0.5), s * s * (0.5 * s - 0.5)]
 
 
-def _axis(u: np.ndarray, n: int, wrap: str, filt: str) -> _Axis:
+def axis_taps(u: np.ndarray, n: int, wrap: str, filt: str) -> _Axis:
     F = u.dtype.type
     u = reduce(u, wrap)
     fn = F(n)
@@ -139,7 +139,7 @@ def _axis(u: np.ndarray, n: int, wrap: str, filt: str) -> _Axis:
 
 # ---- one level
 
-def _radial(r2: np.ndarray) -> np.ndarray:
+def radial_weight(r2: np.ndarray) -> np.ndarray:
     q = np.maximum(1.0 - r2 * 0.25, 0.0).astype(r2.dtype)
     return q * q
 
@@ -150,7 +150,7 @@ def filter_level(level: np.ndarray, points: Sequence[np.ndarray], layer: np.ndar
     sampled axis, u first); ``layer`` picks the slice of a 2D array.  Returns ``(P, c)``."""
     F = points[0].dtype.type
     sizes = (level.shape[2], level.shape[1], level.shape[0])[:len(points)]
-    axes = [_axis(p, n, w, filt) for p, n, w in zip(points, sizes, wraps)]
+    axes = [axis_taps(p, n, w, filt) for p, n, w in zip(points, sizes, wraps)]
     taps = axes[0].taps
     texels = level.astype(F, copy=False)
     count = points[0].shape[0]
@@ -174,7 +174,7 @@ def filter_level(level: np.ndarray, points: Sequence[np.ndarray], layer: np.ndar
                     r2 = axes[0].offsets[i] * axes[0].offsets[i]
                     for a, t in zip(axes[1:], idx[1:]):
                         r2 = r2 + a.offsets[t] * a.offsets[t]
-                    w = _radial(r2)
+                    w = radial_weight(r2)
                 else:
                     w = axes[0].weights[i]
                     for a, t in zip(axes[1:], idx[1:]):
