@@ -64,7 +64,7 @@ def atheris_run(seconds: int) -> dict:
             timeouts += "ERROR: libFuzzer: timeout" in log
             if r.returncode == 0 or "ERROR: libFuzzer: timeout" not in log:
                 break
-        execs = [int(line.split(":")[1]) for line in log.splitlines() if line.startswith("stat::number_of_executed_units")]
+        execs = [int(line.rsplit(":", 1)[1]) for line in log.splitlines() if line.startswith("stat::number_of_executed_units")]
         cov = [line for line in log.splitlines() if " cov: " in line]
         findings = [json.loads(line) for line in found.read_text().splitlines()] if found.exists() else []
         return {"seconds": seconds, "executions": execs[-1] if execs else 0, "hangs": timeouts, "runs": runs,
@@ -123,15 +123,16 @@ def main() -> None:
 
     fig = campaign.run(inputs, jobs=args.jobs, lsp_every=args.lsp_every, seed_value=args.seed, progress=progress)
     campaign.minimise_failures(fig)
-    fuzzed = atheris_run(args.atheris_seconds) if args.atheris_seconds else None
-    if args.save:
+    if args.save:  # before the coverage-guided run: the campaign's results are kept whatever it does
         for p in campaign.save(fig, args.save):
             print(f"saved {p}", file=sys.stderr)
+    report = [{**f.finding.__dict__, "count": f.count, "input": (f.minimal or f.example).decode("utf-8", "backslashreplace")}
+              for f in fig.failures.values()]
     if args.report:
-        args.report.write_text(json.dumps([{**f.finding.__dict__, "count": f.count,
-                                             "input": (f.minimal or f.example).decode("utf-8", "backslashreplace")}
-                                            for f in fig.failures.values()] + (fuzzed or {}).get("findings", []),
-                                           indent=1))
+        args.report.write_text(json.dumps(report, indent=1))
+    fuzzed = atheris_run(args.atheris_seconds) if args.atheris_seconds else None
+    if args.report and fuzzed:
+        args.report.write_text(json.dumps(report + fuzzed["findings"], indent=1))
     text = section(fig, args.count, args.seed, args.jobs, args.lsp_every, fuzzed)
     print(text)
     if not args.no_docs:

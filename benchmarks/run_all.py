@@ -13,6 +13,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import compile_time  # noqa: E402
 import fbm  # noqa: E402
 import glsl_size  # noqa: E402
+import scaling  # noqa: E402
 import scene_effects  # noqa: E402
 from common import ROOT, machine_facts, table  # noqa: E402
 
@@ -22,7 +23,7 @@ OUT = ROOT / "docs" / "performance.md"
 
 
 def main() -> None:
-    sections = [compile_time.run(), glsl_size.run(), fbm.run(), scene_effects.run()]
+    sections = [compile_time.run(), scaling.run(), glsl_size.run(), fbm.run(), scene_effects.run()]
     facts = machine_facts() + [("GL renderer", gl.renderer()),
                                ("measured", datetime.date.today().isoformat())]
     doc = "\n".join([
@@ -35,7 +36,7 @@ def main() -> None:
         "```",
         "",
         "Each section is also a script of its own (`benchmarks/compile_time.py`, `glsl_size.py`, "
-        "`fbm.py`, `scene_effects.py`) that prints its table. Ratios compare runs made in the same process; times are "
+        "`fbm.py`, `scene_effects.py`, `scaling.py`) that prints its table. Ratios compare runs made in the same process; times are "
         "wall-clock medians. No test asserts on time.",
         "",
         table(["machine", ""], facts),

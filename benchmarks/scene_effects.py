@@ -42,7 +42,8 @@ def scenes() -> list:
 def measure(path) -> list:
     built = optimise(resolve(parse_file(path))).graph
     forced = optimise(resolve(parse_file(path)), force_effects=True).graph
-    extra = scene_render.mesh_records(built, W, H, "cpu")
+    # The forced graph reads every mesh record the built one does, and more (the tangent frame).
+    extra = scene_render.mesh_records(forced, W, H, "cpu")
     row = [path.stem]
     for g in (built, forced):
         row.append(f"{len(g.nodes)} / {len(effects.analyse(g))}")

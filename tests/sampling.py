@@ -18,6 +18,7 @@ import numpy as np
 
 from texgraph.backends import gl, glsl, interp
 from texgraph.ir import Graph
+from texgraph.pipeline import select_outputs
 from texgraph.pipeline import compile_text
 
 U = 2.0**-24  # float32 unit roundoff: |fl(x) - x| <= U|x|
@@ -76,14 +77,23 @@ def sample(expr: str, points, out_type: str = "float") -> Samples:
 
 
 def validate_glsl(graph: Graph) -> None:
-    """Generate standalone GLSL for every target and check each with glslangValidator."""
+    """Generate standalone GLSL for every target and check each with glslangValidator (a graph
+    with more outputs than a standalone shader may write: in groups, as the GL runner draws it)."""
     validator = shutil.which("glslangValidator")
     assert validator, "glslangValidator is needed (Debian: glslang-tools)"
+    names = list(graph.outputs)
+    per = glsl.DIALECTS["glsl330"].max_fragment_outputs
+    parts = [select_outputs(graph, names[i:i + per]) for i in range(0, len(names), per)] or [graph]
     with tempfile.TemporaryDirectory() as tmp:
         for target in glsl.TARGETS:
-            code = glsl.generate(graph, target, standalone=True).code
-            path = Path(tmp) / f"{target}.frag"
-            path.write_text(code, encoding="utf-8")
-            args = [validator] + (["-V", "-o", os.devnull] if target == "glsl450" else []) + [str(path)]
-            r = subprocess.run(args, capture_output=True, text=True)
-            assert r.returncode == 0, f"{target}:\n{r.stdout}{r.stderr}\n{code}"
+            for part in parts:
+                _validate_one(validator, tmp, glsl.generate(part, target, standalone=True).code, target)
+
+
+def _validate_one(validator: str, tmp: str, code: str, target: str) -> None:
+    """Check one standalone shader of ``target`` with glslangValidator (SPIR-V for glsl450)."""
+    path = Path(tmp) / f"{target}.frag"
+    path.write_text(code, encoding="utf-8")
+    args = [validator] + (["-V", "-o", os.devnull] if target == "glsl450" else []) + [str(path)]
+    r = subprocess.run(args, capture_output=True, text=True)
+    assert r.returncode == 0, f"{target}:\n{r.stdout}{r.stderr}\n{code}"

@@ -179,13 +179,24 @@ def keyword_graph() -> str:
     return "\n".join(lines) + "\n"
 
 
+def standalone_parts(graph, target: str) -> list[str]:
+    """The standalone shaders of ``graph`` for ``target``, at most 8 outputs each (as the GL runner
+    draws them): every output's fragment output and function, in some shader."""
+    from texgraph.pipeline import select_outputs
+
+    names = list(graph.outputs)
+    return [generate(select_outputs(graph, names[i:i + 8]), target, standalone=True).code
+            for i in range(0, len(names), 8)]
+
+
 def test_glsl_keywords_as_names_compile_validate_and_agree(gl_context, tmp_path):
     graph = compile_text(keyword_graph(), "keywords.tg").graph
     assert len(graph.outputs) == len(GLSL_NAMES) // 3
     for target in TARGETS:
-        code = generate(graph, target, standalone=True).code
-        validate(code, target, tmp_path)
-        assert generate(graph, target, standalone=True).code == code
+        codes = standalone_parts(graph, target)
+        for code in codes:
+            validate(code, target, tmp_path)
+        assert standalone_parts(graph, target) == codes
     w, h = 8, 4
     cpu = interp.evaluate(graph, w, h, precision="f64")
     gpu = gl.render(graph, w, h)
@@ -201,10 +212,11 @@ def test_glsl_keywords_as_names_compile_validate_and_agree(gl_context, tmp_path)
 
 
 def test_glsl_keywords_never_reach_the_code_unmangled():
-    code = generate(compile_text(keyword_graph(), "keywords.tg").graph, "glsl330", standalone=True).code
-    declared = {line.split()[2].rstrip(";") for line in code.splitlines() if line.startswith("uniform ")}
+    codes = standalone_parts(compile_text(keyword_graph(), "keywords.tg").graph, "glsl330")
+    declared = {line.split()[2].rstrip(";") for code in codes for line in code.splitlines()
+                if line.startswith("uniform ")}
     assert declared == {f"tg_p_{n}" for i, n in enumerate(GLSL_NAMES) if i % 3 == 0} | {"tg_resolution"}
-    assert "void main()" in code and code.count("void main(") == 1
+    assert all(code.count("void main(") == 1 for code in codes)
 
 
 # ---------------------------------------------------------------- large coordinates

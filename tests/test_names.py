@@ -68,3 +68,25 @@ def test_mangled_kinds_differ_before_any_name_begins():
     for a in prefixes:
         for b in prefixes:
             assert a == b or not b.startswith(a), (a, b)
+
+
+@pytest.mark.parametrize("target,limit", [("glsl330", 8), ("glsl450", 8), ("essl300", 8)])
+def test_a_standalone_shader_has_no_more_outputs_than_gpus_have_draw_buffers(target, limit):
+    from texgraph.backends import glsl
+    from texgraph.diagnostics import CompileError
+
+    def graph(n: int):
+        return compile_text("".join(f"output o{i}: float = uv.x * {i + 1}\n" for i in range(n)), "outs.tg").graph
+
+    assert glsl.generate(graph(limit), target, standalone=True).code  # at the limit: fine
+    with pytest.raises(CompileError, match=f"writes at most {limit} outputs"):
+        glsl.generate(graph(limit + 1), target, standalone=True)
+    assert glsl.generate(graph(limit + 1), target).code  # the function form has no such limit
+
+
+def test_many_outputs_render_on_gl_in_passes(gl_context):
+    from texgraph.backends import gl
+
+    g = compile_text("".join(f"output o{i}: float = uv.x * {i + 1}\n" for i in range(19)), "outs.tg").graph
+    out = gl.render(g, 4, 2)
+    assert sorted(out) == sorted(g.outputs) and abs(float(out["o18"][0, 0, 0]) - 19 * 0.125) < 1e-6

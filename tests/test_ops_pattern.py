@@ -220,8 +220,8 @@ def test_only_the_helpers_a_pattern_needs_are_emitted():
     # Wood, marble and ramp are composites: the helpers of what they build (turbulence's loop).
     assert _helpers("output o: float = checker(position * 4)") == {"checker"}
     assert _helpers("output o: float = gradient(position * 4)") == {"gradient"}
-    assert _helpers("output o: float = wood(position * 4)") == {"turbulence_perlin", "perlin", "div"}
-    assert _helpers("output o: float = marble(position * 4)") == {"turbulence_perlin", "perlin", "div"}
+    assert _helpers("output o: float = wood(position * 4)") == {"turbulence_perlin", "perlin"}
+    assert _helpers("output o: float = marble(position * 4)") == {"turbulence_perlin", "perlin"}
     assert _helpers("output o: color = ramp(uv.x, [(0, #000000), (1, #ffffff)])") == set()
 
 

@@ -175,3 +175,29 @@ def test_keyword_arguments_bind_by_name_in_any_order():
     a = compile_text("output o: float = remap(uv.x, out_hi: 10, in_lo: 0.5)\n", "r.tg").graph
     b = compile_text("output o: float = remap(uv.x, 0.5, 1.0, 0.0, 10)\n", "r.tg").graph
     assert np.array_equal(interp.evaluate(a, 4, 1)["o"], interp.evaluate(b, 4, 1)["o"])
+
+
+def test_checking_a_chain_of_fns_is_linear_in_its_length(monkeypatch):
+    # Each fn is checked once; a call, inside a check, to a fn already checked stands for its
+    # result instead of inlining it again. Counting the inlines keeps this from regressing to
+    # the quadratic walk (N checks of 1..N levels each) without timing anything.
+    from texgraph.lang import resolve as r
+
+    calls = []
+    original = r.Resolver._inline
+
+    def counted(self, f, args, span):
+        calls.append(f.name)
+        return original(self, f, args, span)
+
+    monkeypatch.setattr(r.Resolver, "_inline", counted)
+    n = 60
+    src = "fn f0(x: float) -> float {\n    return x * 1.5\n}\n" + \
+        "".join(f"fn f{i}(x: float) -> float {{\n    return f{i - 1}(x) + {i}\n}}\n" for i in range(1, n)) + \
+        f"output o: float = f{n - 1}(position.x)\n"
+    g = compile_text(src, "chain.tg").graph
+    assert len(calls) <= 3 * n  # n checks, n - 1 stand-ins, n inlines for the output
+    # and the output is still the whole chain, inlined: 1.5x + 1 + 2 + ... + (n - 1)
+    x = (np.arange(4) + 0.5) / 4
+    out = interp.evaluate(g, 4, 1, precision="f64")["o"][0, :, 0]
+    np.testing.assert_allclose(out, 1.5 * x + n * (n - 1) / 2, rtol=1e-12)

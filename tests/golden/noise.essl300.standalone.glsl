@@ -11,8 +11,6 @@ precision highp int;
 uniform float tg_p_scale;
 uniform float tg_p_warp;
 
-float tg_div(float a, float b) { return b == 0.0 ? 0.0 : a / b; }
-
 // Ken Perlin's improved noise (2002) and his permutation table
 const int tg_perlin_perm[256] = int[256](151,160,137,91,90,15,131,13,201,95,96,53,194,233,7,225,140,36,
 103,30,69,142,8,99,37,240,21,10,23,190,6,148,247,120,234,75,0,26,197,62,94,252,219,203,117,35,11,32,57,
@@ -51,9 +49,9 @@ float tg_perlin(vec3 p) {
     return tg_perlin_lerp(s.z, y0, y1);
 }
 
-// turbulence's native loop, its IR's operations in order: sum of noise(2^i f p) / (2^i f), i < octaves
+// sum of noise(2^i f p) / (2^i f), i < octaves; frequency 0 gives 0 (as x / 0 does)
 float tg_turbulence_perlin(vec3 p, int octaves, float f, bool absolute) {
-    float sum = 0.0, amp = tg_div(1.0, f);
+    float sum = 0.0, amp = f == 0.0 ? 0.0 : 1.0 / f;
     for (int i = 0; i < octaves; ++i) {
         float n = tg_perlin(f * p);
         sum += amp * (absolute ? abs(n) : n);
@@ -91,7 +89,7 @@ float tg_value_noise(vec3 p) {
     return w0.z * (w0.y * x00 + w1.y * x10) + w1.z * (w0.y * x01 + w1.y * x11);
 }
 
-// fbm's native loop: sum of gain^i noise(lacunarity^i p), i < octaves
+// sum of gain^i noise(lacunarity^i p), i < octaves
 float tg_fbm_value_noise(vec3 p, int octaves, float lacunarity, float gain) {
     float sum = 0.0, amp = 1.0, f = 1.0;
     for (int i = 0; i < octaves; ++i) {
@@ -101,7 +99,7 @@ float tg_fbm_value_noise(vec3 p, int octaves, float lacunarity, float gain) {
     return sum;
 }
 
-// fbm's native loop: sum of gain^i noise(lacunarity^i p), i < octaves
+// sum of gain^i noise(lacunarity^i p), i < octaves
 float tg_fbm_perlin(vec3 p, int octaves, float lacunarity, float gain) {
     float sum = 0.0, amp = 1.0, f = 1.0;
     for (int i = 0; i < octaves; ++i) {

@@ -13,7 +13,7 @@ from ..ir import Graph
 from ..passes import effects
 from . import gltextures as texgl
 from .glcontext import INSTALL_HINT, MAX_SIZE, VERTEX, GLUnavailable, context, renderer
-from .glsl import Emitter, gbuffer_sampler, generate
+from .glsl import DIALECTS, Emitter, gbuffer_sampler, generate
 
 __all__ = ["INSTALL_HINT", "MAX_SIZE", "VERTEX", "GLUnavailable", "Prepared", "context", "render", "renderer"]
 
@@ -53,7 +53,7 @@ def render(graph: Graph, width: int, height: int, *, params: dict[str, tuple] | 
         raise CompileError(Diagnostic(f"image size {width}x{height} is outside 1..{MAX_SIZE}", None))
     names = list(outputs or graph.outputs)
     info = context().info
-    per_pass = min(info["GL_MAX_DRAW_BUFFERS"], info["GL_MAX_COLOR_ATTACHMENTS"])
+    per_pass = min(info["GL_MAX_DRAW_BUFFERS"], info["GL_MAX_COLOR_ATTACHMENTS"], DIALECTS["glsl330"].max_fragment_outputs)
     result: dict[str, np.ndarray] = {}
     for i in range(0, len(names), per_pass):
         result.update(_render_pass(_with_outputs(graph, names[i:i + per_pass]), width, height, params,

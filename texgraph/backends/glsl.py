@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__, glsl as helpers_lib
+from ..diagnostics import CompileError, Diagnostic
 from ..glsl import names
 from ..inputs import ALL_INPUTS, BAKE_ALIASES, BAKE_CONSTANTS, MESH_INPUTS
 from ..ir import Graph, Node, TextureRef
@@ -171,13 +172,13 @@ class Emitter:
         """The GLSL function computing ``output``, and the inputs it takes."""
         g = self.graph
         root = g.outputs[output]
-        live = g.reachable([root])
+        # Only the nodes this output reaches, in id (topological) order: the work per output is
+        # what it computes, not the size of the graph.
+        live = sorted(g.reachable([root]))
         body = _FunctionBody()
-        inputs = [i for i in ALL_INPUTS if any(n.op == "input" and n.attr("name") == i
-                                               for n in g.nodes if n.id in live)]
-        for n in g.nodes:
-            if n.id not in live:
-                continue
+        read = {g.nodes[i].attr("name") for i in live if g.nodes[i].op == "input"}
+        inputs = [i for i in ALL_INPUTS if i in read]
+        for n in (g.nodes[i] for i in live):
             e = self._expr(n, [body.exprs[a] for a in n.args])
             if n.op in ("const", "input", "param"):
                 body.exprs[n.id] = e
@@ -213,6 +214,9 @@ class Dialect:
 
     name = "glsl330"
     version = "#version 330 core"
+    # The fragment outputs a standalone shader may write: the 8 draw buffers every GL 3.3
+    # implementation has (ES 3.0 and Vulkan guarantee only 4; common devices have 8).
+    max_fragment_outputs = 8
 
     def standalone_prelude(self) -> list[str]:
         """Lines a complete shader needs after its #version (default precisions)."""
@@ -291,6 +295,11 @@ def generate(graph: Graph, target: str = "glsl330", standalone: bool = False) ->
     """GLSL for every output of ``graph`` (already optimised and pruned)."""
     em = Emitter(graph, target)
     dialect = em.dialect
+    if standalone and len(graph.outputs) > dialect.max_fragment_outputs:
+        raise CompileError(Diagnostic(
+            f"a standalone shader writes at most {dialect.max_fragment_outputs} outputs (the draw "
+            f"buffers GPUs have); this file has {len(graph.outputs)}", None,
+            hint="pick some with --output NAME, or embed the function form (without --standalone)"))
     functions = []
     outputs: dict[str, list[str]] = {}
     for name in graph.outputs:

@@ -67,10 +67,10 @@ float tg_perlin(vec3 p) {
         tg_perlin_x(ab + 1, bb + 1, f - vec3(0.0, 1.0, 1.0), s.x));
     return tg_perlin_lerp(s.z, y0, y1);
 }
-//! helper turbulence over perlin value_noise needs div:float
-// turbulence's native loop, its IR's operations in order: sum of noise(2^i f p) / (2^i f), i < octaves
+//! helper turbulence over perlin value_noise
+// sum of noise(2^i f p) / (2^i f), i < octaves; frequency 0 gives 0 (as x / 0 does)
 float tg_turbulence_$F(vec3 p, int octaves, float f, bool absolute) {
-    float sum = 0.0, amp = tg_div(1.0, f);
+    float sum = 0.0, amp = f == 0.0 ? 0.0 : 1.0 / f;
     for (int i = 0; i < octaves; ++i) {
         float n = tg_$F(f * p);
         sum += amp * (absolute ? abs(n) : n);
@@ -79,7 +79,7 @@ float tg_turbulence_$F(vec3 p, int octaves, float f, bool absolute) {
     return sum;
 }
 //! helper fbm over perlin value_noise
-// fbm's native loop: sum of gain^i noise(lacunarity^i p), i < octaves
+// sum of gain^i noise(lacunarity^i p), i < octaves
 float tg_fbm_$F(vec3 p, int octaves, float lacunarity, float gain) {
     float sum = 0.0, amp = 1.0, f = 1.0;
     for (int i = 0; i < octaves; ++i) {

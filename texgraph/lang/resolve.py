@@ -96,6 +96,11 @@ class Resolver:
         self.fns: dict[str, ast.Fn] = {}
         self.fn_stack: list[str] = []
         self.bad_fns: set[str] = set()  # fns whose body failed: calls to them fail quietly
+        # fns whose check passed; while another fn is checked, a call to one of them stands for its
+        # result (its declared type) instead of inlining it again, so checking is linear in the
+        # fns' sizes (a chain of fns each calling the previous was quadratic)
+        self.checked_fns: set[str] = set()
+        self.checking = False
         self.unparsed_fns: set[str] = set()  # fns of imported files that failed to parse
         self.modules: dict[Path, _ModuleInfo] = {}
         self.ops = public_ops()
@@ -424,8 +429,13 @@ class Resolver:
             t = self._type(p.type)
             args.append(self.graph.add("param", (), t, p.name_span, name=f"<{f.name}.{p.name}>"))
         mark = len(self.graph.nodes)
-        self._inline(f, args, f.name_span)
+        outer, self.checking = self.checking, True
+        try:
+            self._inline(f, args, f.name_span)
+        finally:
+            self.checking = outer
         del self.graph.nodes[mark - len(args):]  # a check only: drop what it built
+        self.checked_fns.add(f.name)
 
     # ------------------------------------------------------------------ names in expressions
     def _lookup(self, e: ast.Name, scope: _Scope | None) -> int:
@@ -714,6 +724,9 @@ class Resolver:
     def _inline(self, f: ast.Fn, args: list[int], call_span: Span) -> int:
         if f.name in self.bad_fns:
             raise _Poisoned()  # its body was already reported
+        if self.checking and f.name in self.checked_fns:
+            # A checked fn cannot be in a cycle (its check would have failed): its result suffices.
+            return self.graph.add("param", (), self._type(f.result), call_span, name=f"<{f.name}()>")
         if f.name in self.fn_stack:
             cycle = self.fn_stack[self.fn_stack.index(f.name):]
             self.bad_fns.update(cycle)
