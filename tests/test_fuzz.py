@@ -35,15 +35,9 @@ CI = bool(os.environ.get("CI"))
 
 # Reproducers of open defects owned elsewhere: file name -> the defect (strict: fixing it fails
 # the test until the entry goes).
-XFAIL: dict[str, str] = {
-    "invalid_glsl-33-outputs.tg": "standalone GLSL declares one fragment output per graph output: past 32 "
-                                  "(glslang's limit; 8 draw buffers on llvmpipe) it is invalid GLSL, not a "
-                                  "diagnostic (texgraph/backends/glsl.py, _main)",
-}
+XFAIL: dict[str, str] = {}
 # What the sample tolerates while a defect above is open: (kind, summary) -> its reproducer.
-KNOWN: dict[tuple[str, str], str] = {
-    ("invalid_glsl", "ERROR: 'location' : too large for fragment output"): "invalid_glsl-33-outputs.tg",
-}
+KNOWN: dict[tuple[str, str], str] = {}
 
 
 @pytest.fixture(scope="module")

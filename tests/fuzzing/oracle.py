@@ -23,7 +23,7 @@ from texgraph.cli import cli
 from texgraph.diagnostics import CompileError
 from texgraph.fmt import format_text
 from texgraph.lang.parse import decode_source, parse_text
-from texgraph.pipeline import compile_text
+from texgraph.pipeline import compile_text, select_outputs
 
 from .validate import glsl_error
 
@@ -101,8 +101,20 @@ def _parses(data: bytes, name: str) -> bool:
 
 
 def _glsl(text: str, name: str) -> dict[str, str]:
+    """Standalone GLSL per target (``target#k``: the k-th group of outputs, for a file with more
+    outputs than a standalone shader may write, which ``compile --standalone`` refuses)."""
     graph = compile_text(text, name).graph
-    return {t: glsl.generate(graph, t, standalone=True).code for t in TARGETS}
+    code = {}
+    for t in TARGETS:
+        most = glsl.DIALECTS[t].max_fragment_outputs
+        names = list(graph.outputs)
+        if len(names) <= most:
+            code[t] = glsl.generate(graph, t, standalone=True).code
+            continue
+        for k in range(0, len(names), most):
+            part = select_outputs(graph, names[k:k + most])
+            code[f"{t}#{k // most}"] = glsl.generate(part, t, standalone=True).code
+    return code
 
 
 def _library(data: bytes, name: str, out: Outcome, stage: Stage) -> dict[str, str] | None:
@@ -116,7 +128,8 @@ def _library(data: bytes, name: str, out: Outcome, stage: Stage) -> dict[str, st
         out.findings.append(exception_finding("compile", e))
         return None
     out.status = "compiled"
-    for target, text in code.items():
+    for key, text in code.items():
+        target = key.split("#")[0]
         stage(f"glslang:{target}")
         error = glsl_error(text, target)
         if error:
@@ -151,7 +164,7 @@ def _formatter(data: bytes, name: str, code: dict[str, str] | None, out: Outcome
     except BaseException as e:  # noqa: BLE001
         out.findings.append(exception_finding("fmt:compile", e))
         return
-    changed = [t for t in TARGETS if again[t] != code[t]]
+    changed = [t for t in code if again.get(t) != code[t]]
     if changed:
         out.findings.append(Finding("fmt", "fmt:compile", f"formatted source compiles to other GLSL ({', '.join(changed)})",
                                     _first_difference(code[changed[0]], again[changed[0]])))
