@@ -22,7 +22,7 @@ from texgraph.io import inputs
 from texgraph.lang.parse import parse_file, parse_text
 from texgraph.lang.resolve import resolve
 from texgraph.lsp.analysis import Document
-from texgraph.pipeline import compile_file
+from texgraph.pipeline import compile_file, compile_text
 from texgraph.scene import mesh as meshes
 from texgraph.textures import TextureError, load
 
@@ -239,7 +239,8 @@ def test_names_from_the_source_are_shown_escaped(tmp_path):
     src.write_text('import "\x1b[2J\x1b[31mlib.tg"\noutput o: float = 1\n')
     r = run("check", src)
     assert r.exit_code == 1 and no_control(r.stderr)
-    assert "cannot find imported file '\\x1b[2J\\x1b[31mlib.tg'" in r.stderr
+    # refused where it stands (strings are file names), and the quoted line shown escaped
+    assert "s.tg:1:9: error: a string cannot hold the control character '\\x1b'" in r.stderr
 
 
 def test_a_binary_file_imported_as_source_is_not_echoed(tmp_path):
@@ -442,3 +443,22 @@ def test_the_graph_size_limit_grows_with_the_input(monkeypatch):
     src += "".join(f"let a{i} = f(uv.x * {i}.5) + {i}\n" for i in range(500)) + "output o: float = a0\n"
     graph = resolve(parse_text(src, "big.tg"))
     assert len(graph.nodes) > 4 * resolver.MAX_NODES
+
+
+@pytest.mark.parametrize("code", [*range(0x20), 0x7f])
+@pytest.mark.parametrize("template", ['import "a{c}b.tg"\noutput o: float = uv.x\n',
+                                      'texture t: 2d = "a{c}b.png"\noutput o: float = sample(t, uv).r\n',
+                                      'camera c = perspective(eye: (0, 0, 3))\nmaterial m = surface()\n'
+                                      'object o = mesh("a{c}.obj", material: m)\n'])
+def test_a_control_character_in_a_file_name_is_a_located_diagnostic_everywhere(code, template):
+    # The class: any control character in a string (strings are file names) is refused where it
+    # stands, by check and by the language server, which resolves before it decodes the bytes.
+    from texgraph.lsp.analysis import Document
+
+    text = template.format(c=chr(code))
+    if code == 0x0A:  # a newline ends the string: the unterminated-string diagnostic
+        text = template.format(c="\n")
+    doc = Document(text, "/tmp/control.tg")
+    assert doc.diagnostics and all(d.span is not None for d in doc.diagnostics)
+    with pytest.raises(CompileError):
+        compile_text(text, "/tmp/control.tg")

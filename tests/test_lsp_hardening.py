@@ -181,7 +181,7 @@ async def test_control_characters_reach_the_editor_escaped(client, tmp_path):
     uri = uri_of(tmp_path / "c.tg")
     open_doc(client, uri, 'import "\x1b]0;owned\x07.tg"\noutput o: float = 1 /* \x1b[31m */\n')
     [d] = await diagnostics(client, uri, 1)
-    assert d.message.startswith("cannot find imported file '\\x1b]0;owned\\x07.tg'")
+    assert d.message.startswith("a string cannot hold the control character '\\x1b'") and "\x1b" not in d.message
     h = await client.text_document_hover_async(lsp.HoverParams(text_document=doc_id(uri),
                                                                position=lsp.Position(line=1, character=8)))
     assert "\x1b" not in h.contents.value

@@ -361,6 +361,12 @@ def _syntax_diagnostic(file: str, text: str, e: UnexpectedInput, tok: Token | No
             return Diagnostic(f"malformed colour '{word}'", Span(file, e.line, e.column, e.line, e.column + len(word)),
                               hint="colours are #rgb, #rgba, #rrggbb or #rrggbbaa")
         if ch == '"':
+            rest = text[pos + 1:].split("\n", 1)[0]
+            bad = re.search(r'[\x00-\x1f\x7f]', rest.split('"', 1)[0]) if '"' in rest else None
+            if bad is not None:  # a file name never holds one (nor may one reach a diagnostic raw)
+                at = Span(file, e.line, e.column + 1 + bad.start(), e.line, e.column + 2 + bad.start())
+                return Diagnostic(f"a string cannot hold the control character {ascii(bad.group(0))}", at,
+                                  hint="strings are file names: printable characters only")
             return Diagnostic("unterminated string", span, hint="strings end on the same line with '\"'")
         shown = f"'{ch}'" if ch.isprintable() else f"U+{ord(ch):04X}"
         return Diagnostic(f"unexpected character {shown}", span)
