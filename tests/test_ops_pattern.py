@@ -233,3 +233,11 @@ def test_pattern_glsl_validates_on_every_target():
                      "output d: float = ramp(uv.y, [(0.25, 1.0), (0.75, 0.0)], interp: constant)\n",
                      "v.tg").graph
     validate_glsl(g)
+
+
+def test_gradient_of_a_tiny_negative_coordinate_is_one_on_both_backends(gl_context):
+    # Documented: d − ⌊d⌋ = d + 1 rounds to 1 in float32 for −2⁻²⁵ ≤ d < 0 (as fract does);
+    # float64 keeps 1 − 1e-8.
+    s = sample("gradient(q)", [(0.0, -1e-8, 0.0)])
+    assert s.f32[0] == 1.0 and s.gl[0] == 1.0
+    assert s.f64[0] == 1.0 - 1e-8

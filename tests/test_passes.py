@@ -256,3 +256,18 @@ def test_passes_do_not_change_results():
                 assert np.array_equal(before[name], after[name]), name
             else:  # folded constants are rounded once from float64, not computed in float32
                 assert np.allclose(before[name], after[name], rtol=4e-7, atol=0), name
+
+
+def test_a_negative_zero_literal_keeps_its_sign():
+    # CSE once merged -0.0 with 0.0 (equal as Python floats); nodes now compare constants by bits.
+    import math
+
+    from texgraph.backends import interp
+    from texgraph.backends.glsl import generate
+
+    g = compile_text("output o: float = -0.0\noutput z: float = 0.0\n", "z.tg").graph
+    assert g.outputs["o"] != g.outputs["z"]
+    out = interp.evaluate(g, 1, 1, precision="f64")
+    assert math.copysign(1, float(out["o"][0, 0, 0])) == -1 and math.copysign(1, float(out["z"][0, 0, 0])) == 1
+    code = generate(g, "glsl330").code
+    assert "return -0.0;" in code and "return 0.0;" in code

@@ -6,6 +6,7 @@ by value; that is what common-subexpression elimination keys on.
 """
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -34,8 +35,18 @@ class Node:
         return dict(self.attrs)
 
     def key(self) -> tuple:
-        """What makes two nodes compute the same value."""
-        return (self.op, self.args, self.attrs, self.type)
+        """What makes two nodes compute the same value (constants compared by their bits, so
+        -0.0 and 0.0 stay apart, as 1/x tells them apart, and a NaN equals itself)."""
+        return (self.op, self.args, exact_key(self.attrs), self.type)
+
+
+def exact_key(value: Any) -> Any:
+    """``value`` with every float replaced by its IEEE bits (through tuples)."""
+    if isinstance(value, float):
+        return ("float", struct.pack("<d", value))
+    if isinstance(value, tuple):
+        return tuple(exact_key(v) for v in value)
+    return value
 
 
 @dataclass(frozen=True)

@@ -63,7 +63,8 @@ op("gradient", "gradient(p: P, axis: vec3 = (0, 1, 0)) -> float",
    """A sawtooth ramp along an axis: `fract(dot(p, axis)) = d − ⌊d⌋` with `d = p·axis`, in [0, 1).
 
 With the default axis it is the plain sawtooth `y − ⌊y⌋`; `axis: (1, 0, 0)` runs along x, a longer axis
-repeats more often. Along a coordinate axis it is exact.""",
+repeats more often. Along a coordinate axis it is exact. As `fract`, a tiny negative d
+(−2⁻²⁵ ≤ d < 0 in float32) gives 1: `d − ⌊d⌋ = d + 1` rounds to 1 there, on both backends.""",
    numpy=_gradient, glsl="tg_gradient({p}, {axis})", helpers=("gradient",), family=F,
    derivative_doc=('`gradient(p, axis)`', '`dp·axis + p·d axis`', 'at the jumps: as `fract`'),
    derivative=_gradient_d)

@@ -1,7 +1,7 @@
 """Common-subexpression elimination: nodes with the same op, arguments, attributes and type merge."""
 from __future__ import annotations
 
-from ..ir import Graph, Node
+from ..ir import Graph, Node, exact_key
 from ..ops.registry import get
 
 
@@ -11,7 +11,7 @@ def run(graph: Graph) -> Graph:
     nodes: list[Node] = []
     for n in graph.nodes:
         args = tuple(remap[a] for a in n.args)
-        key = (n.op, args, n.attrs, n.type)
+        key = (n.op, args, exact_key(n.attrs), n.type)
         mergeable = get(n.op).pure or n.op in ("input", "param")
         if mergeable and key in seen:
             remap[n.id] = seen[key]
