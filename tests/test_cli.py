@@ -569,3 +569,31 @@ def test_a_missing_output_says_which_file(graph_file, tmp_path):
     assert r.stderr.splitlines()[:3] == ["texgraph: error: no output named 'v'", "  hint: outputs: height, albedo, flow, over",
                                          f"  note: while rendering {graph_file}"]
     assert [p.name for p in (tmp_path / "out").iterdir()] == ["stripes_v.png"]
+
+
+def test_an_internal_error_is_one_line_with_the_version_and_exit_4(graph_file, monkeypatch):
+    # The last resort: a bug (here a planted one) is never a traceback; TEXGRAPH_DEBUG=1 shows it.
+    from texgraph import cli as cli_module
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("planted \x1b[31m bug\nsecond line")
+
+    monkeypatch.setattr(cli_module, "compile_file", broken)
+    with pytest.raises(SystemExit) as exit_info:
+        cli_module.cli.main(["compile", str(graph_file)], prog_name="texgraph")
+    assert exit_info.value.code == 4
+    monkeypatch.setenv("TEXGRAPH_DEBUG", "1")
+    with pytest.raises(RuntimeError):
+        cli_module.cli.main(["compile", str(graph_file)], prog_name="texgraph")
+
+
+def test_the_internal_error_line_is_escaped_and_names_the_version(graph_file, monkeypatch, capsys):
+    import texgraph
+    from texgraph import cli as cli_module
+
+    monkeypatch.setattr(cli_module, "compile_file", lambda *a, **k: (_ for _ in ()).throw(KeyError("\x1b]0;x\x07")))
+    with pytest.raises(SystemExit):
+        cli_module.cli.main(["compile", str(graph_file)], prog_name="texgraph")
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "\x1b" not in err and "Traceback" not in err
+    assert f"internal error, please report it with the input: texgraph {texgraph.__version__}: KeyError" in err

@@ -241,3 +241,11 @@ def test_gradient_of_a_tiny_negative_coordinate_is_one_on_both_backends(gl_conte
     s = sample("gradient(q)", [(0.0, -1e-8, 0.0)])
     assert s.f32[0] == 1.0 and s.gl[0] == 1.0
     assert s.f64[0] == 1.0 - 1e-8
+
+
+def test_a_ramp_of_two_thousand_stops_is_valid_glsl_on_every_target():
+    # Once one nested ?: expression that glslang could not parse ("memory exhausted"); the
+    # composite is a chain of choices, one GLSL statement per stop.
+    n = 2000
+    stops = ", ".join(f"({i / (n - 1)!r}, {(i * 7919 % n) / n!r})" for i in range(n))
+    validate_glsl(compile_text(f"output o: float = ramp(position.x, [{stops}])\n", "ramp.tg").graph)

@@ -5,6 +5,7 @@ stdout carries data (GLSL, JSON, the op reference); diagnostics, logs and progre
 from __future__ import annotations
 
 import contextlib
+import os
 import sys
 from pathlib import Path
 from typing import Callable, Iterator
@@ -16,7 +17,7 @@ from .backends.registry import BACKENDS, DEFAULT as DEFAULT_BACKEND, help_text a
 from .backends.glsl import TARGETS, generate
 from .commandline import (EXIT_OK, EXIT_USER, StdoutFailed, abandon_stdout, diagnosing, emit, finish_stdout,
                           parse_size, report, set_option, size_option)
-from .diagnostics import CompileError, Diagnostic, render_json
+from .diagnostics import CompileError, Diagnostic, escape, render_json
 from .fmt import expand, format_bytes, format_file, read_stdin
 from .io import color, images
 from .scene import render as scene_render
@@ -28,6 +29,7 @@ from .passes import effects
 from .passes.derive import DERIVATIVES
 from .pipeline import compile_file, input_files
 
+EXIT_INTERNAL = 4  # a bug in texgraph (the last-resort handler in _Group.main)
 DEFAULT_TILE = 128  # cpu tiles of 128x128 pixels
 MAX_TILE = 16384  # a tile larger than the largest image is the whole image
 # click >= 8.2 raises this for a bare 'texgraph'; older versions print the help themselves.
@@ -57,6 +59,13 @@ class _Group(click.Group):
         except click.Abort:
             click.echo("texgraph: interrupted", err=True)
             code = EXIT_USER
+        except Exception as e:  # a bug: every mistake in the input is a diagnostic before this
+            if os.environ.get("TEXGRAPH_DEBUG"):
+                raise
+            summary = escape(f"{type(e).__name__}: {e}".splitlines()[0] if str(e) else type(e).__name__)[:300]
+            click.echo(f"texgraph: internal error, please report it with the input: texgraph {__version__}: "
+                       f"{summary} (TEXGRAPH_DEBUG=1 shows the traceback)", err=True)
+            code = EXIT_INTERNAL
         if not standalone_mode:
             return code
         sys.exit(code if isinstance(code, int) else EXIT_OK)
@@ -69,7 +78,7 @@ def cli() -> None:
 
     Exit status: 0 success; 1 a mistake in the input or the command line (diagnostics on stderr);
     2 this machine cannot do what was asked (no OpenGL context for --backend gl: the message says
-    what to install); 3 a failed crosscheck.
+    what to install); 3 a failed crosscheck; 4 an internal error (a bug: please report it).
     """
 
 
