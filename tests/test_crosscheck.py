@@ -308,3 +308,10 @@ def test_gl_fixture_fails_under_ci_and_skips_elsewhere(monkeypatch):
     monkeypatch.delenv("CI")
     with pytest.raises(pytest.skip.Exception):
         require_gl_context()
+
+
+def test_normal_from_map_is_bounded_by_its_glsl_built_ins(gl_context):
+    # Found by the property test: the GLSL decodes with sqrt and a division that round more than
+    # numpy's (4.5 and 2.5 ulp); an 'arith' bound measured on numpy alone was 0.85 of what GL did.
+    g = graph_of("param p: vec4 = (0, 0, 0, 3140.375)\noutput o: vec3 = normal_from_map(rgb: p.wxx)")
+    assert crosscheck(g, 8, 8).passed

@@ -288,7 +288,8 @@ def test_an_unresolved_name_inside_a_material_gives_its_diagnostic(tmp_path):
     src = tmp_path / "scene.tg"
     src.write_text(POISONED)
     messages = [(d.message, d.span.line, d.span.col) for d in diagnostics_of(src)]
-    assert messages[0] == ("unknown name 'nosuch'", 1, 9)
+    # only that: the object naming the failed material does not add "unknown material 'm'"
+    assert messages == [("unknown name 'nosuch'", 1, 9)]
     r = run("check", src)
     assert r.exit_code == 1 and "Traceback" not in r.stderr and "_Poisoned" not in r.stderr
 

@@ -132,6 +132,7 @@ class SceneDeclarer:
 
     def __init__(self, resolver: Any):
         self.r = resolver
+        self.failed_materials: set[str] = set()  # reported already: objects naming them stay quiet
 
     def declare(self, decls: list[ast.SceneDecl]) -> Scene:
         scene = Scene()
@@ -143,6 +144,8 @@ class SceneDeclarer:
                     getattr(self, f"_{kind}")(scene, d)
                 except CompileError as e:
                     diags.extend(e.diagnostics)
+                    if kind == "material":
+                        self.failed_materials.add(d.name)
         cameras = [d for d in decls if d.kind == "camera"]
         envs = [d for d in decls if d.kind == "environment"]
         for extra in cameras[1:] + envs[1:]:
@@ -239,6 +242,8 @@ class SceneDeclarer:
     def _object(self, scene: Scene, d: ast.SceneDecl) -> None:
         v, bound = self._args(d)
         shape = d.call.callee
+        if v["material"] in self.failed_materials:
+            raise CompileError([])  # its material's own mistake is the one to read
         if v["material"] not in scene.materials:
             names = list(scene.materials)
             raise CompileError(Diagnostic(f"unknown material '{v['material']}'", bound["material"].span,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..types import FLOAT
+from . import precision as P
 from .registry import op
 
 F = "scene"
@@ -69,6 +70,7 @@ op("normal_from_map", "normal_from_map(rgb: vec3) -> vec3",
 Normal maps store x, y, z in [−1, 1] as colours in [0, 1] (read them as data: `texture n: 2d =
 "..." (data)`); the result is what a material's `normal` channel takes.""",
    numpy=_decode_normal, helpers=("decode_normal",), glsl="tg_decode_normal({rgb})", family=F,
+   error=P.decode_normal_error,
    derivative_doc=('`normal_from_map(rgb)`',
                    '`(dm − n(n·dm))/|m|`, `m = 2·rgb − 1`, `n` the result',
                    '`m = 0`: 0'),
