@@ -102,17 +102,15 @@ def _noise_floor(*values: np.ndarray) -> np.ndarray:
 MOVES = frozenset({"select", "select_lt", "swizzle", "construct", "splat", "neg", "effect", "region"})
 
 
-def _differ(a: "_Value", b: "_Value", a64: np.ndarray, b64: np.ndarray, t: Type, pixels: int) -> np.ndarray:
-    """Per pixel: whether two sides of a choice differ by more than their own Δs and rounding.
-    Where they do not, the choice joins them continuously (the segments of a linear ramp meet
-    at its stops), and a flip of it moves the result no further than the deviation analysis
-    already adds to Δ."""
-    shape = _pixel_shape(t, pixels)
-    a64, b64, da, db = (np.broadcast_to(np.asarray(x, dtype=np.float64), shape)
-                        for x in (a64, b64, a.delta, b.delta))
+def _apart(a: np.ndarray, b: np.ndarray, deltas: list[np.ndarray], t: Type) -> np.ndarray:
+    """Per pixel: whether the two sides ``a`` and ``b`` of a choice lie further apart than the
+    ``deltas`` of its float arguments and rounding (8 ulps).  Where they do not, the choice joins
+    them continuously (the segments of a linear ramp meet at its stops), and a flip of it moves
+    the result no further than the deviation analysis already adds to Δ: no jump."""
+    a, b = np.broadcast_arrays(np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64))
+    near = sum(deltas, np.zeros(())) + 8 * EPS * np.maximum(np.abs(a), np.abs(b))
     with np.errstate(invalid="ignore"):
-        far = ~(np.abs(a64 - b64) <= da + db + 8 * EPS * np.maximum(np.abs(a64), np.abs(b64)))  # NaN: far
-    return any_component(far, t)
+        return any_component(~(np.abs(a - b) <= near), t)  # NaN: apart
 
 
 def _inherited_flags(node: Node, args: list["_Value"], args64: list, pixels: int) -> np.ndarray:
@@ -128,7 +126,8 @@ def _inherited_flags(node: Node, args: list["_Value"], args64: list, pixels: int
         cond, a, b = args
         pick = np.broadcast_to(np.asarray(args64[0], dtype=bool), (pixels,))
         if node.type.base == "f":
-            doubt = mask(cond) & _differ(a, b, args64[1], args64[2], node.type, pixels)
+            doubt = mask(cond) & np.broadcast_to(_apart(args64[1], args64[2], [a.delta, b.delta], node.type),
+                                                 (pixels,))
         else:
             doubt = mask(cond)
         return doubt | np.where(pick, mask(a), mask(b))
@@ -238,12 +237,7 @@ class _Analysis:
             dev = _nan_is_inf(np.abs(r - base))
             if node.type.base != "f":
                 return dev, any_component(dev > 0, node.type)
-            # A jump only where the alternative lies beyond the other arguments' Δs and rounding:
-            # short of that the choice joins its sides continuously (a linear ramp's segments at
-            # a stop), and dev, added to Δ, covers the flip.
-            near = sum(others, np.zeros(())) + 8 * EPS * np.maximum(np.abs(base), np.abs(r))
-            with np.errstate(invalid="ignore"):
-                return dev, any_component(~(dev <= near), node.type)
+            return dev, _apart(base, r, others, node.type)  # a jump only beyond the others' Δs
 
         def response(scale: float) -> np.ndarray:
             r = [np.abs(moved(scale, sign) - base) for sign in (1.0, -1.0)]

@@ -115,9 +115,7 @@ def check_outputs(outputs: Iterable[str | Path], inputs: Iterable[str | Path] = 
 def _is_regular_or_missing(path: str | Path) -> bool:
     try:
         return stat.S_ISREG(os.stat(path).st_mode)
-    except FileNotFoundError:
-        return True
-    except OSError:
+    except (OSError, ValueError):  # missing (or a name the system refuses): it would be a new file
         return True
 
 
