@@ -598,14 +598,17 @@ def _helpers(src: str) -> set[str]:
 
 
 def test_only_the_helpers_used_are_emitted():
-    # The composites (uv transforms, planar, cylindrical, spherical, latlong, projective) bring
-    # only the helpers of the primitives they are built from.
+    # The composites (every mapping op but cube_face) bring only the helpers of the primitives
+    # they are built from, and a choice fixed by a constant brings nothing of the side not taken.
     assert _helpers("output o: vec2 = cylindrical(position)") == {"atan2"}
     assert _helpers("output o: vec2 = spherical(position)") == {"atan2", "length"}
     assert _helpers("output o: vec3 = cube_face(position)") == {"cube_face", "dominant_axis"}
-    assert _helpers("output o: vec2 = box_uv(position, (0, 1, 0), plane: y)") == {"box_plane"}
-    assert _helpers("output o: vec2 = box_uv(position, position)") == {"box_plane", "dominant_axis"}
-    assert _helpers("output o: vec3 = reflection(position, (0, 1, 0))") == {"reflection", "normalize"}
+    assert _helpers("output o: vec2 = box_uv(position, (0, 1, 0), plane: y)") == set()
+    assert _helpers("output o: vec2 = box_uv(position, position)") == set()
+    assert _helpers("output o: vec3 = reflection(position, (0, 1, 0))") == set()  # n̂ folds
+    assert _helpers("output o: vec3 = reflection(position, position.zxy)") == {"normalize"}
+    assert _helpers("output o: vec3 = triplanar_weights(position)") == set()  # the hard choice alone
+    assert _helpers("output o: vec3 = triplanar_weights(position, 0.3)") == {"div"}
     assert _helpers("output o: vec2 = rotate_uv(uv, 1) + transform_uv(uv)") == set()
     assert _helpers("output o: vec2 = translate_uv(uv, (1, 0)) + scale_uv(uv, 2) + planar(position)") == set()
     assert _helpers("output o: float = tarini(uv.x, uv.y, 0.5)") == set()

@@ -8,10 +8,12 @@ import pytest
 from texgraph.backends import interp
 from texgraph.backends.glsl import generate
 from texgraph.diagnostics import CompileError
+from texgraph.ir import Graph
 from texgraph.lang.parse import parse_text
 from texgraph.lang.resolve import resolve
 from texgraph.passes import cse, fold, prune
 from texgraph.pipeline import PASSES, compile_text, optimise
+from texgraph.types import VEC2
 
 
 def resolved(src: str):
@@ -79,6 +81,33 @@ def test_fold_keeps_spans_and_types():
         n = root(g, name)
         assert n.span is not None and n.span.file == "p.tg"
         assert n.type == resolved(FOLDABLE).nodes[n.id].type
+
+
+@pytest.mark.parametrize("cond, taken", [("1 < 2", "fbm"), ("2 < 1", "checker"), ("not (1 < 2)", "checker")])
+def test_a_constant_choice_becomes_the_side_it_takes(cond, taken):
+    # The side not taken, and everything only it needs, is gone: from the IR and from the GLSL.
+    src = f"output o: float = if {cond} then fbm(position * 3) else checker(uv * 4)\n"
+    graph = compile_text(src, "p.tg").graph
+    code = generate(graph, "glsl330").code
+    other = {"fbm": "checker", "checker": "fbm"}[taken]
+    names = {n.op for n in graph.nodes}
+    assert taken in names and other not in names and "select" not in names
+    assert f"tg_{other}" not in code
+    img = interp.evaluate(graph, 8, 8)["o"]
+    want = interp.evaluate(compile_text(f"output o: float = {taken}("
+                                        f"{'position * 3' if taken == 'fbm' else 'uv * 4'})\n", "q.tg").graph, 8, 8)["o"]
+    assert np.array_equal(img, want)
+
+
+def test_a_per_component_choice_folds_only_when_every_component_agrees():
+    for x, y, folded in [((0.0, 1.0), (2.0, 2.0), "a"), ((3.0, 4.0), (2.0, 2.0), "b"), ((0.0, 4.0), (2.0, 2.0), None)]:
+        g = Graph([], {})
+        cx, cy = g.add("const", (), VEC2, value=x), g.add("const", (), VEC2, value=y)
+        a = g.add("input", (), VEC2, name="uv")
+        b = g.add("neg", (a,), VEC2)
+        g.outputs["o"] = g.add("select_lt", (cx, cy, a, b), VEC2)
+        out = fold.run(g)
+        assert out.outputs["o"] == {"a": a, "b": b, None: g.outputs["o"]}[folded]
 
 
 def test_constant_value_of_a_subgraph():

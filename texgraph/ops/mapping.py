@@ -3,8 +3,8 @@ projective, cube-map, reflection, lat-long and box ("triplanar") mappings, and T
 
 Every op is a pure function of points and directions.  Most are composites, written once as IR
 (texgraph/passes/expand.py), so both backends run the same float operations in the same order by
-construction; the cube-face, reflection, box and triplanar ops are still primitives with their
-GLSL in ``glsl/mapping.glsl``.  The space a
+construction; ``cube_face`` is a primitive (its GLSL helper and numpy function are also the cube-map
+sampler's, ``glsl/mapping.glsl`` and ``textures/faces.py``).  The space a
 point or direction lives in (object, world, eye) is the caller's: it is whatever vector is passed.
 Conventions, shared by the family (docs/mapping.md has the formulas and the reasons):
 
@@ -27,8 +27,7 @@ import numpy as np
 
 from ..ir import Node, NodeBuilder
 from ..types import BOOL, FLOAT, VEC2, VEC3
-from ..textures.faces import cube_face_coords, dominant_axis
-from .math import normalize_vectors
+from ..textures.faces import cube_face_coords
 from . import precision as P
 from .registry import composite, op
 
@@ -38,20 +37,9 @@ INV_2PI = 1 / (2 * math.pi)
 INV_PI = 1 / math.pi
 # projective: the largest |q_x/q_z| it gives (a power of two, so scaling by it is exact).
 PROJECTIVE_LIMIT = 2.0**24
-AXES = ("x", "y", "z")
 
 
-# ---------------------------------------------------------------- numpy building blocks
-def _vec(*components) -> np.ndarray:
-    """Components (per pixel or uniform) stacked into vectors."""
-    return np.stack(np.broadcast_arrays(*components), axis=-1)
-
-
-def _dot3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
-
-
-# ---------------------------------------------------------------- IR building blocks (derivatives)
+# ---------------------------------------------------------------- IR building blocks
 def _k(d, value: float) -> int:
     return d.const(value, FLOAT)
 
@@ -309,19 +297,14 @@ vector, a three-way tie, gives +Z at its centre: (½, ½, 4).""",
 
 
 # ================================================================ reflection
-def _reflection(ev, v, n):
-    m = normalize_vectors(ev, n)
-    return np.asarray(2 * _dot3(m, v))[..., None] * m - v
+def _reflection(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    v, n = args
+    m = b.op("normalize", (n,), VEC3)
+    return b.sub(b.mul(b.mul(_k(b, 2.0), b.dot(m, v)), m), v)
 
 
-def _reflection_d(d, node, dargs):
-    v, n = node.args
-    m = d.op("normalize", (n,), VEC3)
-    return d.derive(d.sub(d.mul(d.mul(_k(d, 2.0), d.dot(m, v)), m), v))
-
-
-op("reflection", "reflection(v: vec3, n: vec3) -> vec3",
-   """The mirror direction `r = 2n(n·v) − v` of `v` about the normal `n` (v points away from the surface, towards the viewer).
+composite("reflection", "reflection(v: vec3, n: vec3) -> vec3",
+          """The mirror direction `r = 2n(n·v) − v` of `v` about the normal `n` (v points away from the surface, towards the viewer).
 
 `v` points from the surface towards the eye (the view direction); r points from the surface
 towards what it reflects, the direction to look up with `latlong(r)` or `cube_face(r)`. This is
@@ -329,43 +312,41 @@ not GLSL's `reflect(I, N)`, which takes the incident direction I = −v:
 `reflection(v, n) = reflect(−v, n)`. `n` is normalised first (the stable form), so it need not
 have unit length; r has v's length. At grazing incidence (v ⟂ n) r = −v; a zero normal gives
 r = −v too (no surface to mirror in).""",
-   numpy=_reflection, glsl="tg_reflection({v}, {n})", helpers=("reflection",), family=F,
-   error=P.reflection_error,
-   derivative_doc=('`reflection(v, n)`',
-                   'that of `2n̂(n̂·v) − v`, `n̂ = normalize(n)`',
-                   "`n = 0`: as `normalize`'s"),
-   effect=PROJECTION,
-   derivative=_reflection_d)
+          build=_reflection, family=F, effect=PROJECTION)
 
 
 # ================================================================ box ("triplanar") mapping
-def _triplanar_weights(ev, n, blend):
-    a = np.abs(n)
-    hard = (dominant_axis(n)[..., None] == np.arange(3)).astype(ev.dtype)
-    m = np.max(a, axis=-1)[..., None]
-    deficit = np.where(m == 0, 0, (m - a) / np.where(m == 0, 1, m))
-    b = np.asarray(np.minimum(blend, 1))[..., None]
-    t = np.clip(1 - deficit / np.where(b > 0, b, 1), 0, 1)
-    w = t * t * (3 - 2 * t)
-    soft = w / (w[..., 0] + w[..., 1] + w[..., 2])[..., None]
-    return np.where(b > 0, soft, hard)
+def _dominant(b: NodeBuilder, n: int) -> tuple[int, int]:
+    """Flags of the dominant axis of n (ties: z over y over x, as `cube_face`): (is z, y over x)."""
+    a = b.op("abs", (n,), VEC3)
+    ax, ay, az = (b.swizzle(a, i) for i in range(3))
+    is_z = b.op("ge", (az, b.op("max", (ax, ay), FLOAT)), BOOL)
+    return is_z, b.op("ge", (ay, ax), BOOL)
 
 
-def _triplanar_weights_d(d, node, dargs):
-    """The blended formula's derivative where blend > 0; the hard choice is piecewise constant."""
-    n, blend = node.args
-    a = d.op("abs", (n,), VEC3)
-    m = d.op("max", (d.op("max", (d.swizzle(a, 0), d.swizzle(a, 1)), FLOAT), d.swizzle(a, 2)), FLOAT)
-    deficit = d.div(d.sub(m, a), m)
-    b = d.op("min", (blend, _k(d, 1.0)), FLOAT)
-    t = d.op("clamp", (d.sub(_k(d, 1.0), d.div(deficit, b)), d.const(0.0, VEC3), d.const(1.0, VEC3)), VEC3)
-    w = d.mul(d.mul(t, t), d.sub(_k(d, 3.0), d.mul(_k(d, 2.0), t)))
-    total = d.add(d.add(d.swizzle(w, 0), d.swizzle(w, 1)), d.swizzle(w, 2))
-    return d.select_lt(_k(d, 0.0), blend, d.derive(d.div(w, total)), None)
+def _by_axis(b: NodeBuilder, n: int, x: int, y: int, z: int, t) -> int:
+    """The value of n's dominant axis among ``x``, ``y``, ``z``."""
+    is_z, y_over_x = _dominant(b, n)
+    return b.op("select", (is_z, z, b.op("select", (y_over_x, y, x), t)), t)
 
 
-op("triplanar_weights", "triplanar_weights(n: vec3, blend: float = 0.0) -> vec3",
-   """Box-mapping weights of the x, y and z planes for a surface normal `n`: they sum to 1.
+def _triplanar_weights(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    """The deficit of a zero normal is 0 by texgraph's division (x / 0 = 0)."""
+    n, blend = args
+    hard = _by_axis(b, n, *(b.const(tuple(float(i == k) for i in range(3)), VEC3) for k in range(3)), VEC3)
+    a = b.op("abs", (n,), VEC3)
+    m = b.op("max", (b.op("max", (b.swizzle(a, 0), b.swizzle(a, 1)), FLOAT), b.swizzle(a, 2)), FLOAT)
+    width = b.op("min", (blend, _k(b, 1.0)), FLOAT)
+    t = b.op("clamp", (b.sub(_k(b, 1.0), b.div(b.div(b.sub(m, a), m), width)),
+                       b.const(0.0, VEC3), b.const(1.0, VEC3)), VEC3)
+    w = b.mul(b.mul(t, t), b.sub(_k(b, 3.0), b.mul(_k(b, 2.0), t)))
+    soft = b.div(w, b.add(b.add(b.swizzle(w, 0), b.swizzle(w, 1)), b.swizzle(w, 2)))
+    # `width > 0` is false for a NaN blend too: the hard choice.
+    return b.op("select", (b.op("gt", (width, _k(b, 0.0)), BOOL), soft, hard), VEC3)
+
+
+composite("triplanar_weights", "triplanar_weights(n: vec3, blend: float = 0.0) -> vec3",
+          """Box-mapping weights of the x, y and z planes for a surface normal `n`: they sum to 1.
 
 With `blend` ≤ 0 (the default) one weight is 1: the plane the surface is most parallel to, i.e.
 the axis of n's largest |component|, ties going to z over y over x (as `cube_face` and `box_uv`).
@@ -378,35 +359,29 @@ planes share equally. The weights depend only on n's direction. A zero normal gi
 
 Sample a texture on each plane with `box_uv(p, n, plane: x)` (and y, z) and sum the three
 results times these weights.""",
-   numpy=_triplanar_weights, glsl="tg_triplanar_weights({n}, {blend})", helpers=("triplanar_weights",),
-   family=F,
-   error=P.triplanar_weights_error,
-   derivative_doc=('`triplanar_weights(n, blend)`',
-                   "the blended weights' formula where `blend > 0`; 0 for the hard choice",
-                   'a change of the hard choice: 0'),
-   effect=PROJECTION,
-   derivative=_triplanar_weights_d)
+          build=_triplanar_weights, family=F, effect=PROJECTION)
 
 
-def _box_uv(ev, p, n, *, plane):
-    axis = dominant_axis(n) if plane == "dominant" else AXES.index(plane)
-    x, y, z = p[..., 0], p[..., 1], p[..., 2]
-    neg = np.choose(axis, [n[..., 0] < 0, n[..., 1] < 0, n[..., 2] < 0])
-    # The plane's (u, v), unmirrored seen from outside the box along −n.
-    u = np.choose(axis, [np.where(neg, z, -z), x, np.where(neg, -x, x)])
-    v = np.choose(axis, [y, np.where(neg, z, -z), y])
-    return _vec(u, v)
+def _box_uv(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    p, n = args
+    x, y, z = (b.swizzle(p, i) for i in range(3))
 
+    def face(axis: int, below: tuple[int, int], above: tuple[int, int]) -> int:
+        # n's sign on the axis picks the side; +0 and −0 count as +.
+        negative = b.op("lt", (b.swizzle(n, axis), _k(b, 0.0)), BOOL)
+        return b.op("select", (negative, b.op("construct", below, VEC2), b.op("construct", above, VEC2)), VEC2)
 
-def _box_uv_glsl(g, node, args):
+    faces = {"x": lambda: face(0, (z, y), (b.neg(z), y)),
+             "y": lambda: face(1, (x, z), (x, b.neg(z))),
+             "z": lambda: face(2, (b.neg(x), y), (x, y))}
     plane = node.attr("plane")
-    axis = f"{g.helper('dominant_axis', user='box_uv')}({args['n']})" if plane == "dominant" \
-        else str(AXES.index(plane))
-    return f"tg_box_plane({args['p']}, {args['n']}, {axis})"
+    if plane != "dominant":
+        return faces[plane]()
+    return _by_axis(b, n, faces["x"](), faces["y"](), faces["z"](), VEC2)
 
 
-op("box_uv", "box_uv(p: P, n: vec3, plane: enum(dominant|x|y|z) = dominant) -> vec2",
-   """Box ("triplanar") mapping: the planar uv of `p` on one of the three axis planes, chosen by the normal `n`.
+composite("box_uv", "box_uv(p: P, n: vec3, plane: enum(dominant|x|y|z) = dominant) -> vec2",
+          """Box ("triplanar") mapping: the planar uv of `p` on one of the three axis planes, chosen by the normal `n`.
 
 Each face of an axis-aligned box gets p's two other coordinates, oriented so that the texture
 reads unmirrored seen from outside (looking along −n), v up on the side faces:
@@ -415,13 +390,7 @@ reads unmirrored seen from outside (looking along −n), v up on the side faces:
 n's largest |component| with ties going to z over y over x (as `cube_face`), a hard choice. With
 `plane: x`, `y` or `z` the plane is fixed and n's sign on that axis picks the side (+0 and −0
 count as +): the three uv's that `triplanar_weights` blends. One unit of p is one repeat.""",
-   numpy=_box_uv, glsl=_box_uv_glsl, helpers=("box_plane",), family=F,
-   derivative_doc=('`box_uv(p, n, plane)`',
-                   "`box_uv(dp, n)`: the chosen plane's two coordinates of dp",
-                   'a change of plane is a jump of the value only'),
-   effect=PROJECTION, accuracy="exact",
-   derivative=lambda d, node, dargs: None if dargs[0] is None else d.op(
-       "box_uv", (dargs[0], node.args[1]), VEC2, plane=node.attr("plane")))
+          build=_box_uv, family=F, effect=PROJECTION)
 
 
 # ================================================================ seams

@@ -189,27 +189,6 @@ def cube_face_error(s: Site):
     return np.concatenate([st, np.zeros_like(s.out[..., 2:])], axis=-1), None  # the face: the same choice
 
 
-def reflection_error(s: Site):
-    # n̂ (normalize: 15.5 ulp per component, both sides), k = 2n̂·v (dot: 3ε Σ|n̂ᵢvᵢ| per side and
-    # n̂'s error), k·n̂ᵢ (fused or not) and − v: ε(73|n̂ᵢ|Σ|n̂ⱼvⱼ| + |rᵢ| + |vᵢ|).
-    v, n = np.broadcast_arrays(*s.args)
-    m = np.max(np.abs(n), axis=-1, keepdims=True)
-    w = n / np.where(m == 0, 1.0, m)
-    length = np.sqrt(np.sum(w * w, axis=-1, keepdims=True))
-    unit = np.where(m == 0, 0.0, w / np.where(length == 0, 1.0, length))
-    terms = np.sum(np.abs(unit * v), axis=-1, keepdims=True)
-    return EPS * (73 * np.abs(unit) * terms + np.abs(s.out) + np.abs(v)), None
-
-
-def triplanar_weights_error(s: Site):
-    # Blended: the deficit (sub, division: 4ε), its ratio to the blend (3ε more, ≤ 1 where it
-    # counts), 1 − that (ε), h's slope 1.5 and own rounding (6ε): 18ε per raw weight; their sum
-    # 60ε; the normalising division (≥ 1): 18ε + w·60ε + 3ε ≤ 81ε.  Hard: exactly 0 or 1.
-    blend = np.asarray(s.args[1])
-    soft = (np.minimum(blend, 1) > 0)[..., None]
-    return np.where(soft, 81 * EPS, EPS * np.abs(s.out)), None
-
-
 def mul_error(s: Site):
     # ½ulp each side, + ½ulp where GLSL fuses it into an add (fma); none where the product of the
     # two float32 values is itself a float32 (a power-of-two scale, small integers): then every

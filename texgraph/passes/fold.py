@@ -1,4 +1,6 @@
-"""Constant folding: a pure node whose arguments are all constants becomes a constant.
+"""Constant folding: a pure node whose arguments are all constants becomes a constant, and a
+choice whose condition is a constant becomes the side it picks (the other side, and whatever only
+it needs, is then pruned: a composite's unused branch costs nothing).
 
 Folding evaluates with the interpreter's own op implementations in float64, so a folded graph
 computes what the unfolded one would (to float64 rounding), on both backends.
@@ -45,13 +47,29 @@ def constant_value(graph: Graph, nid: int) -> tuple | None:
     return values[nid]
 
 
+def _chosen(node: Node, values: dict[int, tuple]) -> int | None:
+    """The argument a ``select`` or ``select_lt`` with a constant condition evaluates to."""
+    if node.op == "select" and node.args[0] in values:
+        return node.args[1] if values[node.args[0]][0] else node.args[2]
+    if node.op == "select_lt" and node.args[0] in values and node.args[1] in values:
+        below = {xi < yi for xi, yi in zip(values[node.args[0]], values[node.args[1]])}
+        if len(below) == 1:  # per component: a side is taken only where every component takes it
+            return node.args[2] if below.pop() else node.args[3]
+    return None
+
+
 def run(graph: Graph) -> Graph:
     values: dict[int, tuple] = {}
+    forward: dict[int, int] = {}  # a choice fixed by a constant → the node it picks
     nodes: list[Node] = []
     for n in graph.nodes:
+        n = Node(n.id, n.op, tuple(forward.get(a, a) for a in n.args), n.attrs, n.type, n.span)
+        chosen = _chosen(n, values)
+        if chosen is not None:
+            forward[n.id] = chosen  # the choice itself stays, unused, for prune to remove
         v = fold_node(graph, n, values)
         if v is not None:
             values[n.id] = v
             n = Node(n.id, "const", (), (("value", v),), n.type, n.span)
         nodes.append(n)
-    return graph.rebuild(nodes, {n.id: n.id for n in nodes})
+    return graph.rebuild(nodes, {n.id: forward.get(n.id, n.id) for n in nodes})
