@@ -93,41 +93,27 @@ int tg_texture_taps(float px, float py, int amax) {
 //! helper texture_deriv vec
 // A derivative made finite: NaN -> 0, clamped to +-2^32 texture widths.
 $T tg_texture_deriv($T d) { return clamp(mix(d, $T(0.0), isnan(d)), -4294967296.0, 4294967296.0); }
-//! helper texture_level_2d needs texture_axis texture_wrap texture_radial
-// One mip level of a 2D texture, interpolated from explicit texelFetch taps.  Level sizes follow GL's
-// rule max(1, n >> level) instead of textureSize(t, level): llvmpipe (Mesa 22) answers a size query
-// whose level differs across the pixels of a quad with one pixel's answer.
-vec4 tg_texture_level_2d(sampler2D t, int lvl, vec2 uv, ivec2 wrap, int filt, vec4 border) {
-    ivec2 n = max(textureSize(t, 0) >> lvl, 1);
-    tg_TexAxis ax = tg_texture_axis(uv.x, n.x, wrap.x, filt);
-    tg_TexAxis ay = tg_texture_axis(uv.y, n.y, wrap.y, filt);
-    vec4 acc = vec4(0.0);
-    float wsum = 0.0;
-    for (int j = 0; j < ay.taps; ++j) {
-        int y = tg_texture_wrap(ay.first + j, n.y, wrap.y);
-        for (int i = 0; i < ax.taps; ++i) {
-            int x = tg_texture_wrap(ax.first + i, n.x, wrap.x);
-            vec4 c = x < 0 || y < 0 ? border : texelFetch(t, ivec2(x, y), lvl);
-            float w = filt == 4 ? tg_texture_radial(ax.d[i] * ax.d[i] + ay.d[j] * ay.d[j]) : ax.w[i] * ay.w[j];
-            wsum += w;
-            acc += w * c;
-        }
-    }
-    return filt == 4 ? acc / wsum : acc;
+//! helper texture_texel over 2d 2darray needs texture_wrap
+// Texel (i, j) of level lvl (n texels), wrapped (GL 4.6 table 8.20); -1 (clamp to border): the border.
+vec4 tg_texture_texel_$F($sampler t, int lvl, int i, int j, ivec2 n, $args) {
+    int x = tg_texture_wrap(i, n.x, wrap.x);
+    int y = tg_texture_wrap(j, n.y, wrap.y);
+    return x < 0 || y < 0 ? border : texelFetch(t, $texel, lvl);
 }
-//! helper texture_level_2darray needs texture_axis texture_wrap texture_radial
-// One mip level of one layer of a 2D array texture, from explicit texelFetch taps.
-vec4 tg_texture_level_2darray(sampler2DArray t, int lvl, vec2 uv, int layer, ivec2 wrap, int filt, vec4 border) {
+//! helper texture_level over 2d 2darray cube needs texture_axis texture_radial texture_texel_$F
+// One mip level of a $F texture from explicit taps (y, then x, as the interpreter's).  Level sizes
+// follow GL's rule max(1, n >> level): llvmpipe (Mesa 22) answers textureSize(t, level) whose level
+// differs across the pixels of a quad with one pixel's answer.
+vec4 tg_texture_level_$F($sampler t, int lvl, vec2 uv, int filt, $args) {
     ivec2 n = max(textureSize(t, 0).xy >> lvl, 1);
-    tg_TexAxis ax = tg_texture_axis(uv.x, n.x, wrap.x, filt);
-    tg_TexAxis ay = tg_texture_axis(uv.y, n.y, wrap.y, filt);
+    tg_TexAxis ax = tg_texture_axis(uv.x, n.x, $wrap.x, filt);
+    tg_TexAxis ay = tg_texture_axis(uv.y, n.y, $wrap.y, filt);
+    $nearest
     vec4 acc = vec4(0.0);
     float wsum = 0.0;
     for (int j = 0; j < ay.taps; ++j) {
-        int y = tg_texture_wrap(ay.first + j, n.y, wrap.y);
         for (int i = 0; i < ax.taps; ++i) {
-            int x = tg_texture_wrap(ax.first + i, n.x, wrap.x);
-            vec4 c = x < 0 || y < 0 ? border : texelFetch(t, ivec3(x, y, layer), lvl);
+            vec4 c = tg_texture_texel_$F(t, lvl, ax.first + i, ay.first + j, n, $pass);
             float w = filt == 4 ? tg_texture_radial(ax.d[i] * ax.d[i] + ay.d[j] * ay.d[j]) : ax.w[i] * ay.w[j];
             wsum += w;
             acc += w * c;
@@ -137,7 +123,7 @@ vec4 tg_texture_level_2darray(sampler2DArray t, int lvl, vec2 uv, int layer, ive
 }
 //! helper texture_level_3d needs texture_axis texture_wrap texture_radial
 // One mip level of a 3D texture, from explicit texelFetch taps (loops z, y, x as the interpreter's).
-vec4 tg_texture_level_3d(sampler3D t, int lvl, vec3 uvw, ivec3 wrap, int filt, vec4 border) {
+vec4 tg_texture_level_3d(sampler3D t, int lvl, vec3 uvw, int filt, ivec3 wrap, vec4 border) {
     ivec3 n = max(textureSize(t, 0) >> lvl, 1);
     tg_TexAxis ax = tg_texture_axis(uvw.x, n.x, wrap.x, filt);
     tg_TexAxis ay = tg_texture_axis(uvw.y, n.y, wrap.y, filt);
@@ -161,102 +147,96 @@ vec4 tg_texture_level_3d(sampler3D t, int lvl, vec3 uvw, ivec3 wrap, int filt, v
     }
     return filt == 4 ? acc / wsum : acc;
 }
-//! helper texture_mip_2d needs texture_lod texture_level_2d
-vec4 tg_texture_mip_2d(sampler2D t, int levels, vec2 uv, float r2, ivec2 wrap, int filt, int mip, vec4 border) {
-    int d0, d1;
-    float f;
-    tg_texture_lod(r2, levels, mip, d0, d1, f);
-    vec4 a = tg_texture_level_2d(t, d0, uv, wrap, filt, border);
-    if (f == 0.0) return a;  // a * 1.0 + b * 0.0 is a, exactly
-    return a * (1.0 - f) + tg_texture_level_2d(t, d1, uv, wrap, filt, border) * f;
-}
-//! helper texture_mip_2darray needs texture_lod texture_level_2darray
-vec4 tg_texture_mip_2darray(sampler2DArray t, int levels, vec2 uv, int layer, float r2, ivec2 wrap, int filt,
-                        int mip, vec4 border) {
-    int d0, d1;
-    float f;
-    tg_texture_lod(r2, levels, mip, d0, d1, f);
-    vec4 a = tg_texture_level_2darray(t, d0, uv, layer, wrap, filt, border);
-    if (f == 0.0) return a;
-    return a * (1.0 - f) + tg_texture_level_2darray(t, d1, uv, layer, wrap, filt, border) * f;
-}
-//! helper texture_mip_3d needs texture_lod texture_level_3d
-vec4 tg_texture_mip_3d(sampler3D t, int levels, vec3 uvw, float r2, ivec3 wrap, int filt, int mip, vec4 border) {
-    int d0, d1;
-    float f;
-    tg_texture_lod(r2, levels, mip, d0, d1, f);
-    vec4 a = tg_texture_level_3d(t, d0, uvw, wrap, filt, border);
-    if (f == 0.0) return a;
-    return a * (1.0 - f) + tg_texture_level_3d(t, d1, uvw, wrap, filt, border) * f;
-}
-//! helper texture_sample_2d needs texture_deriv:vec2 texture_taps texture_mip_2d
-// Explicit sampling of a 2D texture with `levels` mip levels (a 1D texture too, at v = 0.5 with
-// wrap.y clamp to edge): footprint, anisotropic taps along the major derivative, level selection
-// and interpolation, exactly as texgraph/textures/sampling.py defines them.
-vec4 tg_texture_sample_2d(sampler2D t, int levels, vec2 uv, vec2 dx, vec2 dy, ivec2 wrap, int filt, int mip,
-                      int amax, vec4 border) {
-    vec2 size = vec2(textureSize(t, 0));
+//! helper texture_sample over 2d 2darray 3d cube needs texture_deriv:$deriv texture_taps texture_lod texture_level_$F
+// Explicit sampling of a $F texture with `levels` mip levels, as textures/sampling.py (cube maps:
+// cube.py) defines it: the kind's footprint px, py, N anisotropic taps along the major derivative,
+// each filtered at the level(s) of max(px, py)/N^2, averaged.  (texture.glsl: one body for all kinds.)
+vec4 tg_texture_sample_$F($sampler t, int levels, $coord coord, $deriv dx, $deriv dy, $modes) {
     dx = tg_texture_deriv(dx);
     dy = tg_texture_deriv(dy);
+    $footprint
+    int n = tg_texture_taps(px, py, amax);
+    $deriv major = px >= py ? dx : dy;
+    int d0, d1;
+    float f;
+    tg_texture_lod(max(px, py) / float(n * n), levels, mip, d0, d1, f);
+    vec4 acc = vec4(0.0);
+    for (int k = 1; k <= n; ++k) {
+        $deriv p = $origin + (float(k) / float(n + 1) - 0.5) * major;
+        $tap
+        vec4 a = tg_texture_level_$F(t, d0, $point, filt, $pass);
+        // a * 1.0 + b * 0.0 is a, exactly
+        acc += f == 0.0 ? a : a * (1.0 - f) + tg_texture_level_$F(t, d1, $point, filt, $pass) * f;
+    }
+    return acc / float(n);
+}
+//! case 2d
+// The kinds of texture_texel, texture_level and texture_sample.  A case's parameters: $sampler,
+// $coord and $deriv the sampler, coordinate and derivative types; $modes the parameters of
+// tg_texture_sample after dy (they name amax, filt and mip); $footprint what computes px and py
+// from the finite dx and dy (and anything the taps need); $origin the point the taps move from along
+// the major derivative; $tap what turns a tap's point p into the coordinate $point of the kind's
+// level lookup, tg_texture_level(t, lvl, $point, filt, $pass); $args the declarations of the names
+// $pass passes to it and its texel reads; $wrap the two axes' wrap codes, $nearest what filters the
+// nearest texel itself, and $texel the texelFetch coordinate of wrapped x and y.
+// A 2D texture (a 1D one too: one texel high, sampled at v = 0.5 with wrap.y clamp to edge).
+//! $sampler sampler2D
+//! $coord vec2
+//! $deriv vec2
+//! $modes ivec2 wrap, int filt, int mip, int amax, vec4 border
+//! $footprint
+    vec2 size = vec2(textureSize(t, 0));
     vec2 ex = dx * size;
     vec2 ey = dy * size;
     float px = ex.x * ex.x + ex.y * ex.y;
     float py = ey.x * ey.x + ey.y * ey.y;
-    int n = tg_texture_taps(px, py, amax);
-    vec2 major = px >= py ? dx : dy;
-    float r2 = max(px, py) / float(n * n);
-    vec4 acc = vec4(0.0);
-    for (int k = 1; k <= n; ++k) {
-        vec2 p = uv + (float(k) / float(n + 1) - 0.5) * major;
-        acc += tg_texture_mip_2d(t, levels, p, r2, wrap, filt, mip, border);
-    }
-    return acc / float(n);
-}
-//! helper texture_sample_2darray needs texture_deriv:vec2 texture_taps texture_mip_2darray
-// Explicit sampling of a 2D array texture: uvl.z is the layer, clamp(floor(l + 0.5), 0, layers - 1).
-vec4 tg_texture_sample_2darray(sampler2DArray t, int levels, vec3 uvl, vec2 dx, vec2 dy, ivec2 wrap, int filt,
-                           int mip, int amax, vec4 border) {
+//! $origin coord
+//! $tap
+//! $point p
+//! $args ivec2 wrap, vec4 border
+//! $pass wrap, border
+//! $wrap wrap
+//! $nearest
+//! $texel ivec2(x, y)
+//! case 2darray
+// A 2D array texture: coord.z is the layer, clamp(floor(l + 0.5), 0, layers - 1).
+//! $sampler sampler2DArray
+//! $coord vec3
+//! $deriv vec2
+//! $modes ivec2 wrap, int filt, int mip, int amax, vec4 border
+//! $footprint
     ivec3 dims = textureSize(t, 0);
     vec2 size = vec2(dims.xy);
-    float l = isnan(uvl.z) ? 0.0 : uvl.z;
+    float l = isnan(coord.z) ? 0.0 : coord.z;
     int layer = int(clamp(floor(l + 0.5), 0.0, float(dims.z - 1)));
-    dx = tg_texture_deriv(dx);
-    dy = tg_texture_deriv(dy);
     vec2 ex = dx * size;
     vec2 ey = dy * size;
     float px = ex.x * ex.x + ex.y * ex.y;
     float py = ey.x * ey.x + ey.y * ey.y;
-    int n = tg_texture_taps(px, py, amax);
-    vec2 major = px >= py ? dx : dy;
-    float r2 = max(px, py) / float(n * n);
-    vec4 acc = vec4(0.0);
-    for (int k = 1; k <= n; ++k) {
-        vec2 p = uvl.xy + (float(k) / float(n + 1) - 0.5) * major;
-        acc += tg_texture_mip_2darray(t, levels, p, layer, r2, wrap, filt, mip, border);
-    }
-    return acc / float(n);
-}
-//! helper texture_sample_3d needs texture_deriv:vec3 texture_taps texture_mip_3d
-// Explicit sampling of a 3D texture.
-vec4 tg_texture_sample_3d(sampler3D t, int levels, vec3 uvw, vec3 dx, vec3 dy, ivec3 wrap, int filt, int mip,
-                      int amax, vec4 border) {
+//! $origin coord.xy
+//! $tap
+//! $point p
+//! $args int layer, ivec2 wrap, vec4 border
+//! $pass layer, wrap, border
+//! $wrap wrap
+//! $nearest
+//! $texel ivec3(x, y, layer)
+//! case 3d
+// A 3D texture (its level lookup is texture_level_3d's three axes).
+//! $sampler sampler3D
+//! $coord vec3
+//! $deriv vec3
+//! $modes ivec3 wrap, int filt, int mip, int amax, vec4 border
+//! $footprint
     vec3 size = vec3(textureSize(t, 0));
-    dx = tg_texture_deriv(dx);
-    dy = tg_texture_deriv(dy);
     vec3 ex = dx * size;
     vec3 ey = dy * size;
     float px = ex.x * ex.x + ex.y * ex.y + ex.z * ex.z;
     float py = ey.x * ey.x + ey.y * ey.y + ey.z * ey.z;
-    int n = tg_texture_taps(px, py, amax);
-    vec3 major = px >= py ? dx : dy;
-    float r2 = max(px, py) / float(n * n);
-    vec4 acc = vec4(0.0);
-    for (int k = 1; k <= n; ++k) {
-        vec3 p = uvw + (float(k) / float(n + 1) - 0.5) * major;
-        acc += tg_texture_mip_3d(t, levels, p, r2, wrap, filt, mip, border);
-    }
-    return acc / float(n);
-}
+//! $origin coord
+//! $tap
+//! $point p
+//! $pass wrap, border
 //! helper texture_hw_2d needs texture_reduce texture_deriv:vec2
 // The hardware path: the GL sampler state filters (wrap, min/mag filter, mip, anisotropy) with the
 // compiler's derivatives; coordinates are reduced as the explicit path reduces them, which

@@ -24,11 +24,12 @@ ivec3 tg_texture_cube_fold(int f, int i, int j, int n) {
     float fn = float(n);
     return ivec3(clamp(int(floor(c.x * fn)), 0, n - 1), clamp(int(floor(c.y * fn)), 0, n - 1), int(c.z));
 }
-//! helper texture_cube_texel needs texture_cube_fold
-// Seamless tap (i, j) of face f at level lvl of n texels: inside the face its texel; outside in one
-// axis the adjacent face's texel at the same depth; at a corner (no texel) the mean of the three
-// texels meeting there.
-vec4 tg_texture_cube_texel(sampler2DArray t, int lvl, int f, int i, int j, int n) {
+//! helper texture_texel_cube needs texture_cube_fold
+// Seamless tap (i, j) of face f at level lvl of size.x = n texels (the cube case's texel read of
+// texture_level): inside the face its texel; outside in one axis the adjacent face's texel at the
+// same depth; at a corner (no texel) the mean of the three texels meeting there.
+vec4 tg_texture_texel_cube(sampler2DArray t, int lvl, int i, int j, ivec2 size, int f) {
+    int n = size.x;
     i = clamp(i, -n, 2 * n - 1);
     j = clamp(j, -n, 2 * n - 1);
     bool in_i = i >= 0 && i < n;
@@ -42,35 +43,6 @@ vec4 tg_texture_cube_texel(sampler2DArray t, int lvl, int f, int i, int j, int n
     vec4 c = texelFetch(t, tg_texture_cube_fold(f, ci, j < 0 ? -1 : n, n), lvl);
     return (a + b + c) * 0.333333343;
 }
-//! helper texture_level_cube needs texture_axis texture_radial texture_cube_texel
-// One mip level of a cube map (six layers of a 2D array) at face coordinates st of face f, with
-// the 2D sampler's taps and weights and seamless texel reads.
-vec4 tg_texture_level_cube(sampler2DArray t, int lvl, vec2 st, int f, int filt) {
-    int n = max(textureSize(t, 0).x >> lvl, 1);
-    tg_TexAxis ax = tg_texture_axis(st.x, n, 2, filt);
-    tg_TexAxis ay = tg_texture_axis(st.y, n, 2, filt);
-    if (filt == 0) return texelFetch(t, ivec3(clamp(ax.first, 0, n - 1), clamp(ay.first, 0, n - 1), f), lvl);
-    vec4 acc = vec4(0.0);
-    float wsum = 0.0;
-    for (int j = 0; j < ay.taps; ++j) {
-        for (int i = 0; i < ax.taps; ++i) {
-            vec4 c = tg_texture_cube_texel(t, lvl, f, ax.first + i, ay.first + j, n);
-            float w = filt == 4 ? tg_texture_radial(ax.d[i] * ax.d[i] + ay.d[j] * ay.d[j]) : ax.w[i] * ay.w[j];
-            wsum += w;
-            acc += w * c;
-        }
-    }
-    return filt == 4 ? acc / wsum : acc;
-}
-//! helper texture_mip_cube needs texture_lod texture_level_cube
-vec4 tg_texture_mip_cube(sampler2DArray t, int levels, vec2 st, int f, float r2, int filt, int mip) {
-    int d0, d1;
-    float fr;
-    tg_texture_lod(r2, levels, mip, d0, d1, fr);
-    vec4 a = tg_texture_level_cube(t, d0, st, f, filt);
-    if (fr == 0.0) return a;
-    return a * (1.0 - fr) + tg_texture_level_cube(t, d1, st, f, filt) * fr;
-}
 //! helper texture_cube_deriv
 // A face-coordinate derivative (s', t') by the quotient rule on the major axis, from the frame
 // components d = (sc', tc', m') of a direction derivative at face coordinates st, distance m:
@@ -81,33 +53,36 @@ vec2 tg_texture_cube_deriv(vec2 st, float m, vec3 d) {
     vec2 r = m == 0.0 ? vec2(0.0) : num / m;
     return clamp(mix(r, vec2(0.0), isnan(r)), -4294967296.0, 4294967296.0);
 }
-//! helper texture_sample_cube needs texture_deriv:vec3 texture_taps texture_mip_cube texture_cube_deriv
-// Explicit sampling of a cube map uploaded as a 2D array of six layers (GL's face order), in
-// direction r with screen derivatives dx, dy: face, quotient-rule footprint, anisotropic taps
-// along the major derivative of the direction, seamless filtering, exactly as
-// texgraph/textures/cube.py defines them.
-vec4 tg_texture_sample_cube(sampler2DArray t, int levels, vec3 r, vec3 dx, vec3 dy, int filt, int mip, int amax) {
+//! case cube needs cube_face texture_cube_frame texture_cube_deriv
+// A cube map uploaded as a 2D array of six layers (GL's face order), sampled in direction coord with
+// screen derivatives dx, dy, exactly as texgraph/textures/cube.py defines it: the footprint by the
+// quotient rule on the major axis of the direction's face, the anisotropic taps move the direction
+// (each through its own face), and a level's taps are seamless (texture_texel_cube).  Cube maps
+// have no wrap (face coordinates clamp, code 2) and no border.
+//! $sampler sampler2DArray
+//! $coord vec3
+//! $deriv vec3
+//! $modes int filt, int mip, int amax
+//! $footprint
     float size = float(textureSize(t, 0).x);
-    r = clamp(mix(r, vec3(0.0), isnan(r)), -8.50705917e37, 8.50705917e37);
-    dx = tg_texture_deriv(dx);
-    dy = tg_texture_deriv(dy);
-    vec3 c = tg_cube_face(r);
+    coord = clamp(mix(coord, vec3(0.0), isnan(coord)), -8.50705917e37, 8.50705917e37);
+    vec3 c = tg_cube_face(coord);
     mat3 fr = tg_texture_cube_frame(int(c.z));
-    float m = dot(r, fr[2]);
+    float m = dot(coord, fr[2]);
     vec2 ex = tg_texture_cube_deriv(c.xy, m, dx * fr) * size;
     vec2 ey = tg_texture_cube_deriv(c.xy, m, dy * fr) * size;
     float px = ex.x * ex.x + ex.y * ex.y;
     float py = ey.x * ey.x + ey.y * ey.y;
-    int n = tg_texture_taps(px, py, amax);
-    vec3 major = px >= py ? dx : dy;
-    float r2 = max(px, py) / float(n * n);
-    vec4 acc = vec4(0.0);
-    for (int k = 1; k <= n; ++k) {
-        vec3 ck = tg_cube_face(r + (float(k) / float(n + 1) - 0.5) * major);
-        acc += tg_texture_mip_cube(t, levels, ck.xy, int(ck.z), r2, filt, mip);
-    }
-    return acc / float(n);
-}
+//! $origin coord
+//! $tap
+    vec3 ck = tg_cube_face(p);
+    int face = int(ck.z);
+//! $point ck.xy
+//! $args int face
+//! $pass face
+//! $wrap ivec2(2)
+//! $nearest
+    if (filt == 0) return texelFetch(t, ivec3(clamp(ax.first, 0, n.x - 1), clamp(ay.first, 0, n.y - 1), face), lvl);
 //! helper texture_hw_cube needs texture_deriv:vec3
 // The hardware path: a samplerCube with the GL sampler state (seamless cube maps on) and the
 // compiler's derivatives; the direction is made finite as on the explicit path.
