@@ -11,9 +11,9 @@ from texgraph.diagnostics import CompileError
 from texgraph.ir import Graph
 from texgraph.lang.parse import parse_text
 from texgraph.lang.resolve import resolve
-from texgraph.passes import cse, fold, prune
+from texgraph.passes import cse, domains, fold, prune
 from texgraph.pipeline import PASSES, compile_text, optimise
-from texgraph.types import VEC2
+from texgraph.types import FLOAT, VEC2
 
 
 def resolved(src: str):
@@ -300,3 +300,25 @@ def test_a_negative_zero_literal_keeps_its_sign():
     assert math.copysign(1, float(out["o"][0, 0, 0])) == -1 and math.copysign(1, float(out["z"][0, 0, 0])) == 1
     code = generate(g, "glsl330").code
     assert "return -0.0;" in code and "return 0.0;" in code
+
+
+# ---------------------------------------------------------------- evaluation plans
+
+def test_a_plan_gives_each_value_the_objects_that_need_it():
+    # A value inside one region is needed on that region's objects; one shared by two regions on
+    # both; one an output reads directly everywhere; the index first, before every region.
+    g = Graph([], {})
+    index = g.add("input", (), FLOAT, name="hit")
+    x = g.add("input", (), FLOAT, name="u")
+    only_a = g.add("sin", (x,), FLOAT)
+    shared = g.add("cos", (x,), FLOAT)
+    ra = g.add("region", (g.add("add", (only_a, shared), FLOAT), index), FLOAT, objects=(0,))
+    rb = g.add("region", (g.add("mul", (shared, shared), FLOAT), index), FLOAT, objects=(1, 2))
+    g.outputs["o"] = g.add("add", (ra, rb), FLOAT)
+    p = domains.plan(g, [g.outputs["o"]])
+    assert p.key == index and p.order[0].id == index
+    assert p.domain[only_a] == frozenset({0}) and p.domain[shared] == frozenset({0, 1, 2})
+    assert p.domain[ra] is domains.ALL and p.domain[x] is domains.ALL  # the region's own value; an input
+    at = {n.id: pos for pos, n in enumerate(p.order)}
+    assert all(at[a] < at[n.id] for n in p.order for a in n.args)  # still topological
+    assert domains.plan(g, [shared]).key is None  # no region on the way: no domains

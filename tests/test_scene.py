@@ -12,7 +12,7 @@ from texgraph.backends import gl, interp
 from texgraph.backends.glsl import generate
 from texgraph.crosscheck import crosscheck
 from texgraph.diagnostics import CompileError
-from texgraph.passes import effects
+from texgraph.passes import domains, effects
 from texgraph.pipeline import compile_text
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -391,7 +391,7 @@ def test_each_material_is_evaluated_on_its_own_pixels_only(monkeypatch):
     monkeypatch.setattr(interp, "eval_node", spy)
     interp.evaluate(graph, 48, 36)
     assert len(sizes) == 4 and sum(sizes) < 48 * 36  # four strips, each sampled on its own pixels
-    monkeypatch.setattr(interp, "_region_index", lambda order: None)
+    monkeypatch.setattr(interp, "plan", lambda g, roots: domains.Plan(*domains.schedule(g, roots)))  # no regions
     everywhere = interp.evaluate(graph, 48, 36)["color"]
     assert np.array_equal(masked, everywhere)
 

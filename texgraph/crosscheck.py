@@ -33,6 +33,7 @@ from .ir import Graph, Node
 from .ops.precision import EPS, FLT_MIN, INPUT_ERROR, Rule, Site, any_component
 from .ops.registry import get
 from .params import overrides, parse_assignments
+from .passes.domains import schedule
 from .pipeline import compile_file
 from .scene import render as scene_render
 from .types import VEC3, Type
@@ -293,7 +294,7 @@ def tolerance(graph: Graph, width: int, height: int, params: dict[str, tuple] | 
     """The per-pixel bound on |interpreter − GLSL| of every output, and where it is flagged."""
     names = list(graph.outputs)
     roots = [graph.outputs[n] for n in names]
-    order, last_use = interp.schedule(graph, roots)
+    order, last_use = schedule(graph, roots)
     tol = {n: np.zeros((height, width, graph.output_type(n).width)) for n in names}
     flags = {n: np.zeros((height, width), dtype=bool) for n in names}
     p32 = interp.param_values(graph, params, np.float32)

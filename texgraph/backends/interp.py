@@ -13,8 +13,9 @@ from typing import Callable, Iterator
 import numpy as np
 
 from ..inputs import BAKE_ALIASES, BAKE_CONSTANTS
-from ..ir import Graph, Node
+from ..ir import Graph
 from ..ops.evaluate import Eval, cast, eval_node
+from ..passes.domains import ALL, Domain, plan
 from ..types import PRECISIONS
 
 DEFAULT_TILE = 128 * 128
@@ -67,7 +68,8 @@ def tiles(width: int, height: int, tile_pixels: int) -> Iterator[tuple[int, int,
 
 
 class _Masks:
-    """Per tile: which pixels each domain holds (from the hit-object index), and moving a value
+    """Per tile: which pixels each domain of the plan (texgraph/passes/domains.py) holds, from the
+    hit-object index, and moving a value
     between a domain and a smaller or larger one.  A value of a domain holds its pixels only, in
     order (a compact array); ``ALL`` holds every pixel of the tile."""
 
@@ -76,13 +78,13 @@ class _Masks:
         self.index: np.ndarray | None = None
         self._masks: dict[frozenset, np.ndarray] = {}
 
-    def mask(self, dom: frozenset | None) -> np.ndarray:
+    def mask(self, dom: Domain) -> np.ndarray:
         if dom not in self._masks:
             self._masks[dom] = np.ones(self.pixels, dtype=bool) if dom is ALL else \
                 np.isin(self.index, np.array(sorted(dom), dtype=self.index.dtype))
         return self._masks[dom]
 
-    def narrow(self, value: np.ndarray, have: frozenset | None, want: frozenset | None) -> np.ndarray:
+    def narrow(self, value: np.ndarray, have: Domain, want: Domain) -> np.ndarray:
         """A value of domain ``have`` restricted to ``want`` (a subset of it)."""
         if have == want:
             return value
@@ -90,7 +92,7 @@ class _Masks:
             return np.asarray(value)[self.mask(want)]
         return np.asarray(value)[self.mask(want)[self.mask(have)]]
 
-    def widen(self, value: np.ndarray, have: frozenset | None, want: frozenset | None, uniform: bool) -> np.ndarray:
+    def widen(self, value: np.ndarray, have: Domain, want: Domain, uniform: bool) -> np.ndarray:
         """A value of domain ``have`` in the larger domain ``want``, zero where it was not needed."""
         if uniform or have == want:
             return value
@@ -98,55 +100,6 @@ class _Masks:
         out = np.zeros((int(self.mask(want).sum()),) + value.shape[1:], dtype=value.dtype)
         out[self.mask(have)[self.mask(want)]] = value
         return out
-
-
-def schedule(graph: Graph, roots: list[int]) -> tuple[list[Node], dict[int, int]]:
-    """The nodes ``roots`` need, in evaluation order, and the position of each value's last use
-    (after which it can be dropped)."""
-    needed = graph.reachable(roots)
-    order = [n for n in graph.nodes if n.id in needed]
-    last_use: dict[int, int] = {}
-    for pos, n in enumerate(order):
-        for a in n.args:
-            last_use[a] = pos
-    return order, last_use
-
-
-ALL = None  # the domain of a node every pixel needs
-
-
-def domains(order: list[Node], roots: list[int]) -> dict[int, frozenset | None]:
-    """Per node, the hit objects on whose pixels its value is needed (``ALL``: every pixel).
-
-    A scene marks each material's channels with ``region(x, index) {objects}`` before it picks
-    them per object (texgraph/scene/assemble.py): ``x`` is needed only where the pixel's hit
-    object is one of ``objects``.  Needs flow from the outputs back to the arguments, and a node
-    needed by several takes the union; inputs are always whole (they cost nothing to read)."""
-    need: dict[int, frozenset | None] = {r: ALL for r in roots}
-    for n in reversed(order):
-        mine = need.get(n.id, frozenset())
-        if n.op == "input":
-            mine = need[n.id] = ALL
-        for k, a in enumerate(n.args):
-            wanted = mine
-            if n.op == "region" and k == 0:
-                objects = frozenset(n.attr("objects"))
-                wanted = objects if mine is ALL else mine & objects
-            have = need.get(a, frozenset())
-            need[a] = ALL if have is ALL or wanted is ALL else have | wanted
-    return need
-
-
-def _region_index(order: list[Node]) -> int | None:
-    """The node of the hit-object index that the scene's regions read (one per scene)."""
-    return next((n.args[1] for n in order if n.op == "region"), None)
-
-
-def _index_first(order: list[Node], graph: Graph, index: int) -> list[Node]:
-    """``order`` with the index's own ancestors first (still topological): the masks of the
-    regions come from it, so it is known before any region's node is evaluated."""
-    before = graph.reachable([index])
-    return [n for n in order if n.id in before] + [n for n in order if n.id not in before]
 
 
 def evaluate(graph: Graph, width: int, height: int, *, outputs: list[str] | None = None,
@@ -158,13 +111,8 @@ def evaluate(graph: Graph, width: int, height: int, *, outputs: list[str] | None
     dtype = PRECISIONS[precision]
     names = list(outputs or graph.outputs)
     roots = [graph.outputs[n] for n in names]
-    order, last_use = schedule(graph, roots)
-    index = _region_index(order)
-    need: dict[int, frozenset | None] = {}
-    if index is not None:
-        order = _index_first(order, graph, index)
-        last_use = {a: pos for pos, n in enumerate(order) for a in n.args}
-        need = domains(order, roots)
+    p = plan(graph, roots)
+    order, last_use, index, need = p.order, p.last_use, p.key, p.domain
     keep = set(roots)
     results = {n: np.zeros((height, width, graph.nodes[graph.outputs[n]].type.width), dtype=dtype) for n in names}
     ev = Eval(dtype, params=param_values(graph, params, dtype))
@@ -189,9 +137,9 @@ def evaluate(graph: Graph, width: int, height: int, *, outputs: list[str] | None
                     if n.id == index:
                         values[n.id] = eval_node(ev, graph, n, [values[a] for a in n.args])
                         masks.index = np.asarray(values[n.id])
-                    elif dom is ALL and n.op != "region":
+                    elif dom is ALL and not p.widens(n):
                         values[n.id] = eval_node(ev, graph, n, [values[a] for a in n.args])
-                    elif n.op == "region":  # x on its objects' pixels, widened to the region's own
+                    elif p.widens(n):  # x on its objects' pixels, widened to the region's own
                         x_dom = need.get(n.args[0], ALL)
                         values[n.id] = masks.widen(values[n.args[0]], x_dom, dom, is_uniform[n.args[0]])
                     else:
