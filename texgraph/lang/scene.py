@@ -11,7 +11,8 @@ from ..scene import mesh as meshes
 from ..scene.camera import Camera
 from ..types import COLOR, FLOAT, VEC2, VEC3
 from . import ast
-from ..scene.model import CHANNELS, Environment, Light, Material, Scene, SceneObject, channel_output, object_matrix
+from ..scene.model import (CHANNELS, NORMAL_SPACES, Environment, Light, Material, Scene, SceneObject, channel_output,
+                           object_matrix)
 
 REQUIRED = object()
 
@@ -19,7 +20,8 @@ REQUIRED = object()
 @dataclass(frozen=True)
 class Arg:
     """One constructor argument: its kind (a value type, 'scale' (float or vec3), 'string',
-    'texture', 'material' or 'channel') and its default (REQUIRED, or None: absent)."""
+    'texture', 'material', 'channel', or a tuple of names: one of them, written bare) and its
+    default (REQUIRED, or None: absent)."""
 
     name: str
     kind: Any
@@ -46,7 +48,8 @@ CONSTRUCTORS: dict[str, dict[str, list[Arg]]] = {
         "latlong": [Arg("texture", "texture", REQUIRED), Arg("intensity", FLOAT, (1.0,)), Arg("ambient", COLOR, None)],
         "cube": [Arg("texture", "texture", REQUIRED), Arg("intensity", FLOAT, (1.0,)), Arg("ambient", COLOR, None)],
     },
-    "material": {"surface": [Arg(name, "channel", None) for name in CHANNELS]},
+    "material": {"surface": [Arg(name, "channel", None) for name in CHANNELS]
+                 + [Arg("normal_space", NORMAL_SPACES, "tangent")]},
     "object": {
         "plane": [Arg("size", VEC2, None)] + _PLACE,
         "box": [Arg("size", VEC3, (1.0, 1.0, 1.0))] + _PLACE,
@@ -84,6 +87,8 @@ def signature(kind: str, name: str) -> str:
         if a.kind == "channel":
             t, default = CHANNELS[a.name]
             return f"{a.name}: {t.name} = {value(default)}"
+        if isinstance(a.kind, tuple):
+            return f"{a.name}: {'|'.join(a.kind)} = {a.default}"
         t = a.kind if isinstance(a.kind, str) else a.kind.name
         if a.default is REQUIRED:
             return f"{a.name}: {t}"
@@ -167,6 +172,12 @@ class SceneDeclarer:
 
     # ---------------------------------------------------------------- argument values
     def _value(self, a: Arg, e: ast.Expr, what: str) -> Any:
+        if isinstance(a.kind, tuple):
+            if not isinstance(e, ast.Name) or e.name not in a.kind:
+                got = e.name if isinstance(e, ast.Name) else "an expression"
+                raise CompileError(Diagnostic(f"{what} is one of {', '.join(a.kind)}; got {got}", e.span,
+                                              hint=did_you_mean(got, a.kind) if isinstance(e, ast.Name) else None))
+            return e.name
         if a.kind == "string":
             if not isinstance(e, ast.String):
                 raise CompileError(Diagnostic(f"{what} is a file name in quotes", e.span))
@@ -180,9 +191,9 @@ class SceneDeclarer:
         if a.kind == "scale":
             t = self.r.type_of(e)
             kind = FLOAT if t is not None and t.width == 1 else VEC3
-            v = self.r._constant(e, kind, what)
+            v = self.r.constant(e, kind, what)
             return v * 3 if len(v) == 1 else v
-        return self.r._constant(e, a.kind, what)
+        return self.r.constant(e, a.kind, what)
 
     def _args(self, d: ast.SceneDecl) -> tuple[dict[str, Any], dict[str, ast.Expr]]:
         spec, bound = _bind(d)
@@ -228,16 +239,32 @@ class SceneDeclarer:
                                         v.get("intensity", (1.0,))[0], v.get("ambient"), d.span)
 
     def _material(self, scene: Scene, d: ast.SceneDecl) -> None:
-        _, bound = self._args(d)
+        values, bound = self._args(d)
         set_channels = []
         for name, e in bound.items():
+            if name not in CHANNELS:
+                continue
             t, _ = CHANNELS[name]
             nid = self.r.expr(e, None)
             nid = self.r.as_declared(nid, t, e.span, f"the material channel '{name}' is {t}")
             self.r.graph.outputs[channel_output(d.name, name)] = nid
             self.r.graph.output_spans[channel_output(d.name, name)] = e.span
             set_channels.append(name)
-        scene.materials[d.name] = Material(d.name, tuple(set_channels), d.span)
+            if name == "normal":
+                self._check_normal_space(nid, e, values["normal_space"], d.name)
+        scene.materials[d.name] = Material(d.name, tuple(set_channels), d.span, values["normal_space"])
+
+    def _check_normal_space(self, nid: int, e: ast.Expr, space: str, material: str) -> None:
+        """A relief op's result given in another space than the material takes is a mistake."""
+        node = self.r.graph.nodes[nid]
+        given = {"bump": node.attr("space"), "normal_from_map": node.attr("space"),
+                 "blend_normals": "tangent"}.get(node.op)
+        if given is not None and given != space:
+            raise CompileError(Diagnostic(
+                f"'{node.op}' gives a {given}-space normal here, but material '{material}' takes its normal "
+                f"in {space} space", e.span,
+                hint=f"add 'normal_space: {given}' to the material" if given != "tangent" else
+                     "remove 'normal_space', or give the op the material's space"))
 
     def _object(self, scene: Scene, d: ast.SceneDecl) -> None:
         v, bound = self._args(d)
@@ -271,6 +298,14 @@ class SceneDeclarer:
         scene.objects.append(SceneObject(d.name, shape, v["material"], len(scene.objects),
                                          object_matrix(v["translate"], v["rotate"], scale), size, mesh, d.span))
 
+    def _reads_op(self, material: Material, op: str, **attrs: str) -> bool:
+        """Whether a channel of ``material`` reaches a node of ``op`` with these attributes."""
+        g = self.r.graph
+        roots = [g.outputs[channel_output(material.name, c)] for c in material.channels
+                 if channel_output(material.name, c) in g.outputs]
+        return any(g.nodes[n].op == op and all(g.nodes[n].attr(k) == v for k, v in attrs.items())
+                   for n in g.reachable(roots))
+
     def _mesh(self, d: ast.SceneDecl, file: str, span: Span, material: Material) -> Any:
 
         path = Path(d.span.file).resolve().parent / file
@@ -284,7 +319,8 @@ class SceneDeclarer:
             ("reads uv", self.r.reads_input(material, "uv")),
             ("reads the tangent frame", self.r.reads_input(material, "tangent") or
              self.r.reads_input(material, "bitangent")),
-            ("has a normal map", "normal" in material.channels)) if used]
+            ("has a normal map", "normal" in material.channels and material.normal_space == "tangent"),
+            ("bumps with form: blinn", self._reads_op(material, "bump", form="blinn"))) if used]
         if not m.has_uv and needs:
             raise CompileError(Diagnostic(f"the mesh '{file}' has no texture coordinates, but its material "
                                           f"'{material.name}' {needs[0]}", span,

@@ -1,11 +1,9 @@
 """Scene ops: the marker the scene pass puts on each effect it builds, and the material-channel
-conversions (docs/scenes.md)."""
+conversions (docs/scenes.md).  Normal maps and bump mapping are the relief family's (texgraph/ops/relief.py)."""
 from __future__ import annotations
 
 import numpy as np
 
-from ..types import FLOAT
-from . import precision as P
 from .registry import op
 
 F = "scene"
@@ -54,34 +52,3 @@ Unity's and many scanned materials are, converts with this op.""",
    glsl="clamp(1.0 - {smoothness}, 0.0, 1.0)", family=F,
    derivative_doc=('`roughness_from_smoothness(s)`', '`−ds` inside (0, 1)', 'where the clamp holds: 0'),
    derivative=lambda d, node, dargs: _clamped_d(d, node, dargs))
-
-
-def _decode_normal(ev, rgb):
-    n = rgb * 2 - 1
-    length = np.sqrt(np.sum(n * n, axis=-1, keepdims=True))
-    up = np.zeros_like(n)
-    up[..., 2] = 1
-    return np.where(length > 0, n / np.where(length > 0, length, 1), up)
-
-
-op("normal_from_map", "normal_from_map(rgb: vec3) -> vec3",
-   """A tangent-space unit normal from a normal-map texel: `normalize(2·rgb − 1)` (+z where that is zero).
-
-Normal maps store x, y, z in [−1, 1] as colours in [0, 1] (read them as data: `texture n: 2d =
-"..." (data)`); the result is what a material's `normal` channel takes.""",
-   numpy=_decode_normal, helpers=("decode_normal",), glsl="tg_decode_normal({rgb})", family=F,
-   error=P.decode_normal_error,
-   derivative_doc=('`normal_from_map(rgb)`',
-                   '`(dm − n(n·dm))/|m|`, `m = 2·rgb − 1`, `n` the result',
-                   '`m = 0`: 0'),
-   derivative=lambda d, node, dargs: _decode_normal_d(d, node, dargs))
-
-
-def _decode_normal_d(d, node, dargs):
-    """n = m/|m| with m = 2·rgb − 1: dn = (dm − n(n·dm))/|m|, dm = 2·d(rgb) (zero where m is)."""
-    rgb = node.args[0]
-    m = d.sub(d.mul(rgb, d.const(2.0)), d.const(1.0, d.type(rgb)))
-    length = d.op("length", (m,), FLOAT)
-    n = node.id  # the decoded normal itself
-    dm = d.mul(dargs[0], d.const(2.0))
-    return d.div(d.sub(dm, d.mul(n, d.dot(n, dm))), length)

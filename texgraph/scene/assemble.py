@@ -18,6 +18,8 @@ import numpy as np
 from ..diagnostics import Span
 from ..inputs import INPUTS
 from ..ir import Graph, Node, ParamInfo
+from ..ops.composite import Expander
+from ..ops.registry import get
 from ..passes.fold import constant_value
 from ..types import COLOR, FLOAT, RGBA, VEC2, VEC3, VEC4
 from .ir import IR
@@ -37,6 +39,21 @@ def run(graph: Graph, force_effects: bool = False) -> Graph:
     if graph.scene is None:
         return graph
     return _Assembler(graph, force_effects).build()
+
+
+class _SurfaceExpander(Expander):
+    """Expands a composite of a material's graph into the scene graph with the built-in inputs
+    its builder reads (``bump`` reads ``world_position``, ``world_normal``, ``uv``, the tangent
+    frame) replaced by the hit's values, as :meth:`_Assembler._copy` replaces the file's own."""
+
+    def __init__(self, assembler: "_Assembler"):
+        super().__init__(assembler.out, keep_native=True)
+        self.assembler = assembler
+
+    def op(self, op_name: str, args, type, **attrs) -> int:
+        if op_name == "input" and attrs.get("name") in INPUTS:
+            return self.assembler.surface(attrs["name"], self.span)
+        return super().op(op_name, args, type, **attrs)
 
 
 class _Assembler:
@@ -330,6 +347,12 @@ class _Assembler:
             n: Node = src.nodes[k]
             if n.op == "input" and n.attr("name") in INPUTS:
                 self.remap[k] = self.surface(n.attr("name"), n.span)
+            elif get(n.op).is_composite and get(n.op).glsl is None:
+                # Expanded here, not by the expand pass: what its builder reads of the surface
+                # (bump's position, normal and frame) is the hit's.
+                expander = _SurfaceExpander(self)
+                expander.span = n.span
+                self.remap[k] = expander.op(n.op, tuple(self.remap[a] for a in n.args), n.type, **n.attr_dict)
             else:
                 self.remap[k] = self.out.add(n.op, tuple(self.remap[a] for a in n.args), n.type, n.span, **n.attr_dict)
         return self.remap[nid]
@@ -402,17 +425,9 @@ class _Assembler:
         view = self.surface("view")
         ng = self.surface("world_normal")
         b.span = None
-        facing = b.select(b.cmp("lt", b.dot(ng, view), b.c(0.0)), b.neg(ng), ng)  # two-sided surfaces
-        normals = []
-        for o in scene.objects:
-            mat = scene.materials[o.material]
-            if "normal" in mat.channels or self.force:
-                tn = self.channel(o.material, "normal") if "normal" in mat.channels else self._forced_normal()
-                t, s = self.surface("tangent", mat.span), self.surface("bitangent", mat.span)
-                normals.append(self.region(b.normalize(b.sum(b.mul(t, b.swizzle(tn, 0)), b.mul(s, b.swizzle(tn, 1)),
-                                                             b.mul(facing, b.swizzle(tn, 2)))), o.material))
-            else:
-                normals.append(facing)
+        behind = b.cmp("lt", b.dot(ng, view), b.c(0.0))
+        facing = b.select(behind, b.neg(ng), ng)  # two-sided surfaces
+        normals = [self._shading_normal(o, ng, behind, facing) for o in scene.objects]
         n = self.pick(normals)
         n_dot_v = b.fn("max", b.dot(n, view), b.c(1e-4))
         specular_on = self.force or not (self._is_zero("specular") and self._is_zero("metallic"))
@@ -470,6 +485,49 @@ class _Assembler:
         b.span = None
         surface = b.fn("mix", background, total, b.op("splat", (b.fn("clamp", opacity, b.c(0.0), b.c(1.0)),), COLOR))
         return b.select(self.hit, surface, background)
+
+    def _shading_normal(self, o: SceneObject, ng: int, behind: int, facing: int) -> int:
+        """Object ``o``'s shading normal: ``facing`` (the geometric normal turned toward the eye),
+        bent by its material's ``normal`` channel in the material's ``normal_space``
+        (docs/relief.md).  Where the channel is the unperturbed normal, exactly ``facing``; a
+        surface seen from behind takes the bent normal negated (its bumps are the front's)."""
+        b = self.b
+        mat = self.scene.materials[o.material]
+        space = mat.normal_space
+        bends = "normal" in mat.channels and not (space == "tangent" and self._default_normal(o.material))
+        if not bends and not self.force:
+            return facing
+        if bends:
+            c = self.channel(o.material, "normal")
+        else:  # forced normal mapping: the tangent frame's, with a normal no compiler can fold
+            c, space = self._forced_normal(), "tangent"
+        flip = b.select(behind, b.c(-1.0), b.c(1.0))
+        if space == "tangent":
+            t, s = self.surface("tangent", mat.span), self.surface("bitangent", mat.span)
+            x, y = b.swizzle(c, 0), b.swizzle(c, 1)
+            flat = b.both(b.cmp("eq", x, b.c(0.0)), b.cmp("eq", y, b.c(0.0)))
+            across = b.mul(b.add(b.mul(t, x), b.mul(s, y)), flip)
+            bent = b.normalize(b.add(across, b.mul(facing, b.swizzle(c, 2))))
+        else:
+            b.span = mat.span
+            if space == "object":
+                unbent = self.surface("normal")
+                world = b.matvec(np.linalg.inv(o.matrix[:3, :3]).T, c)
+            else:
+                unbent, world = ng, c
+            flat = b.cmp("eq", b.length(b.sub(c, unbent)), b.c(0.0))
+            bent = b.mul(b.normalize(world), flip)
+            bent = b.effect(bent, f"{space}-space normal of material {o.material}")
+            b.span = None
+        return self.region(b.select(flat, facing, bent), o.material)
+
+    def _default_normal(self, material: str) -> bool:
+        """Whether ``material``'s tangent-space ``normal`` is the default (0, 0, 1): not set, or
+        written out or folded to it (then no tangent frame is built for it)."""
+        if "normal" not in self.scene.materials[material].channels:
+            return True
+        v = constant_value(self.out, self.channel(material, "normal"))
+        return v is not None and tuple(v) == (0.0, 0.0, 1.0)
 
     def _forced_normal(self) -> int:
         """The flat tangent-space normal as a uniform: forced normal mapping that no GLSL compiler

@@ -17,7 +17,8 @@ from ..types import COLOR, FLOAT, VEC3, Type
 from .camera import Camera
 
 # Material channels: type and default.  Roughness is perceptual (α = roughness², docs/scenes.md);
-# `normal` is a tangent-space unit vector (+z: the surface's own normal).
+# `normal` is a unit vector in the material's `normal_space`: by default tangent space (+z: the
+# surface's own normal), or object or world space (docs/relief.md).
 CHANNELS: dict[str, tuple[Type, tuple[float, ...]]] = {
     "albedo": (COLOR, (0.8, 0.8, 0.8)),
     "metallic": (FLOAT, (0.0,)),
@@ -27,6 +28,9 @@ CHANNELS: dict[str, tuple[Type, tuple[float, ...]]] = {
     "emission": (COLOR, (0.0, 0.0, 0.0)),
     "opacity": (FLOAT, (1.0,)),
 }
+
+# The spaces a material's `normal` channel may be given in (`surface(normal_space: ...)`).
+NORMAL_SPACES = ("tangent", "object", "world")
 
 
 def channel_output(material: str, channel: str) -> str:
@@ -61,6 +65,7 @@ class Material:
     name: str
     channels: tuple[str, ...]  # the channels the declaration sets (the rest take CHANNELS' defaults)
     span: Span | None = None
+    normal_space: str = "tangent"  # one of NORMAL_SPACES: the space the `normal` channel is in
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,233 @@
+"""Relief ops: bump mapping from a height graph, normal maps (decode, encode, blend), as composites.
+
+Every op here is written once, as IR over existing primitives (texgraph/passes/expand.py), so
+its numpy, GLSL and derivative follow from theirs.  ``bump`` reads the surface through the
+built-in inputs (``world_position``, ``world_normal``, ``uv``, ``tangent``, ``bitangent``) and
+the compiler's exact derivatives of them and of the height (``dx``/``dy``, lowered by the derive
+pass): in a 2D bake those are the bake grid's, in a scene the camera's ray differentials (the
+scene pass replaces the inputs by the hit's values, texgraph/scene/assemble.py).
+
+Conventions (docs/relief.md has every formula):
+
+* tangent space is right-handed (T, B, N): x along the tangent (increasing u), y along the
+  bitangent (increasing v), z along the surface's own normal; (0, 0, 1) is the unperturbed normal;
+* normal maps store a unit vector n as rgb = n·½ + ½; the green channel points along +v
+  (``convention: opengl``) or along −v (``convention: directx``);
+* a height displaces the surface along its normal by ``scale·height`` in the surface's units (the
+  unit square of a bake; world units in a scene).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..diagnostics import CompileError, Diagnostic
+from ..ir import Node, NodeBuilder
+from ..types import BOOL, COLOR, FLOAT, VEC2, VEC3
+from .evaluate import Eval, eval_node
+from .registry import composite, get
+
+F = "relief"
+BUMP = "bump mapping"  # the effect classes compile --explain reports
+NORMAL_MAP = "normal map"
+UP = (0.0, 0.0, 1.0)  # the unperturbed tangent-space normal
+
+
+# ---------------------------------------------------------------- IR building blocks
+def _as(b: NodeBuilder, v: int, t) -> int:
+    """``v`` as type ``t`` of the same width (a colour read as a vector: the same components)."""
+    return v if b.type(v) == t else b.op("construct", (v,), t)
+
+
+def _cmp(b: NodeBuilder, name: str, x: int, y: int) -> int:
+    return b.op(name, (x, y), BOOL)
+
+
+def _select(b: NodeBuilder, cond: int, x: int, y: int) -> int:
+    return b.op("select", (cond, x, y), b.type(x))
+
+
+def _cross(b: NodeBuilder, x: int, y: int) -> int:
+    return b.op("cross", (x, y), VEC3)
+
+
+def _normalize(b: NodeBuilder, v: int) -> int:
+    return b.op("normalize", (v,), b.type(v))
+
+
+def _unit_or(b: NodeBuilder, v: int, fallback: int) -> int:
+    """``normalize(v)``, and ``fallback`` where ``v`` is the zero vector (normalize gives exactly
+    0 there and a unit vector everywhere else, so its squared length tells them apart)."""
+    n = _normalize(b, v)
+    return _select(b, _cmp(b, "gt", b.dot(n, n), b.const(0.5)), n, fallback)
+
+
+def _flip_green(b: NodeBuilder, v: int, convention: str) -> int:
+    """``v`` with its y negated for DirectX-convention maps (green along −v)."""
+    if convention == "opengl":
+        return v
+    return b.mul(v, b.const((1.0, -1.0, 1.0), b.type(v)))
+
+
+def _constant(b: NodeBuilder, nid: int) -> tuple | None:
+    """The value of node ``nid`` of the graph being built if it depends on constants only (in
+    float64, by the ops' own numpy implementations, as constant folding computes it)."""
+    g = b.graph
+    values: dict[int, np.ndarray] = {}
+    for k in sorted(g.reachable([nid])):
+        n = g.nodes[k]
+        if not get(n.op).pure or n.op in ("input", "param"):
+            return None
+        ev = Eval(np.float64)
+        args = [values[a][0] if g.nodes[a].type.width == 1 else values[a] for a in n.args]
+        with np.errstate(all="ignore"):
+            values[k] = np.asarray(eval_node(ev, g, n, args), dtype=np.float64).reshape(-1)
+    return tuple(float(x) for x in values[nid])
+
+
+def _check_finite(b: NodeBuilder, node: Node, nid: int, what: str) -> None:
+    """A constant argument that is NaN or infinite is a mistake, reported where it is written."""
+    value = _constant(b, nid)
+    if value is not None and not all(math.isfinite(x) for x in value):
+        bad = "NaN" if any(math.isnan(x) for x in value) else "infinite"
+        span = b.graph.nodes[nid].span or node.span
+        raise CompileError(Diagnostic(f"the {what} of '{node.op}' is {bad}", span,
+                                      hint=f"give '{node.op}' a finite {what}, e.g. {what}: 0.05"))
+
+
+# ---------------------------------------------------------------- bump
+def _bump(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    height, scale = args
+    _check_finite(b, node, scale, "scale")
+    form, space = node.attr("form"), node.attr("space")
+    if _constant(b, height) is not None or _constant(b, scale) == (0.0,):
+        # Nothing to bend: the unperturbed normal, with no derivative and no tangent frame.
+        return b.const(UP, VEC3) if space == "tangent" else b.input("world_normal", VEC3)
+    hx, hy = b.op("dx", (height,), FLOAT), b.op("dy", (height,), FLOAT)
+    p = b.input("world_position", VEC3)
+    n = b.input("world_normal", VEC3)
+    px, py = b.op("dx", (p,), VEC3), b.op("dy", (p,), VEC3)
+    zero = b.const(0.0)
+    if form == "gradient":
+        # Mikkelsen 2010: the surface gradient of the height from the screen derivatives of the
+        # position and of the height, no parametrisation and no tangent frame needed.
+        r1, r2 = _cross(b, py, n), _cross(b, n, px)
+        det = b.dot(px, r1)
+        grad = b.div(b.add(b.mul(r1, hx), b.mul(r2, hy)), det)  # 0 where det is (edge-on)
+        if space == "world":
+            flat = _cmp(b, "eq", b.op("length", (grad,), FLOAT), zero)
+            return _select(b, flat, n, _normalize(b, b.sub(n, b.mul(grad, scale))))
+        # Its components along the tangent frame: the tangent-space normal.
+        gt = b.dot(grad, b.input("tangent", VEC3))
+        gb = b.dot(grad, b.input("bitangent", VEC3))
+    else:
+        # Blinn 1978 with the parametrisation's derivatives: ∂h/∂u, ∂h/∂v and ∂p/∂u, ∂p/∂v from the
+        # screen derivatives (the 2×2 system of uv's Jacobian J, solved by Cramer's rule; det J's
+        # magnitude cancels), each slope per unit length along the frame's axes.
+        uv = b.input("uv", VEC2)
+        du, dv = b.op("dx", (uv,), VEC2), b.op("dy", (uv,), VEC2)
+        ux, vx, uy, vy = b.swizzle(du, 0), b.swizzle(du, 1), b.swizzle(dv, 0), b.swizzle(dv, 1)
+        sign = b.op("sign", (b.sub(b.mul(ux, vy), b.mul(vx, uy)),), FLOAT)
+        along_u = b.op("length", (b.sub(b.mul(px, vy), b.mul(py, vx)),), FLOAT)  # |∂p/∂u|·|det J|
+        along_v = b.op("length", (b.sub(b.mul(py, ux), b.mul(px, uy)),), FLOAT)  # |∂p/∂v|·|det J|
+        gt = b.div(b.mul(sign, b.sub(b.mul(hx, vy), b.mul(hy, vx))), along_u)
+        gb = b.div(b.mul(sign, b.sub(b.mul(hy, ux), b.mul(hx, uy))), along_v)
+        if space == "world":
+            g = b.add(b.mul(b.input("tangent", VEC3), gt), b.mul(b.input("bitangent", VEC3), gb))
+            flat = _cmp(b, "eq", b.op("length", (g,), FLOAT), zero)
+            return _select(b, flat, n, _normalize(b, b.sub(n, b.mul(g, scale))))
+    flat = b.op("and", (_cmp(b, "eq", gt, zero), _cmp(b, "eq", gb, zero)), BOOL)
+    bent = _normalize(b, b.op("construct", (b.neg(b.mul(gt, scale)), b.neg(b.mul(gb, scale)), b.const(1.0)), VEC3))
+    return _select(b, flat, b.const(UP, VEC3), bent)
+
+
+composite("bump", "bump(height: float, scale: float = 1.0, form: enum(gradient|blinn) = gradient, "
+          "space: enum(tangent|world) = tangent) -> vec3",
+          """The shading normal of the surface displaced along its normal by `scale·height` (bump mapping).
+
+`height` is any float graph, procedural or sampled; its slope comes from the compiler's exact
+derivatives (`dx`, `dy`: the bake grid's, or a scene's ray differentials), so nothing is
+sampled twice and nothing depends on the pixel's neighbours. `scale` is in the surface's units:
+the unit square of a 2D bake, world units in a scene.
+
+`form: gradient` (the default) is Mikkelsen's surface gradient (2010): with σx = dx(p),
+σy = dy(p) the screen derivatives of the world position and N the normal,
+`∇h = (dx(h)·(σy × N) + dy(h)·(N × σx)) / (σx·(σy × N))` and `n′ = normalize(N − scale·∇h)`;
+it needs no uv and no tangent frame, so it works under any mapping. `form: blinn` is Blinn's
+(1978) `n′ = normalize(N − T·scale·∂h/∂t − B·scale·∂h/∂b)`, the slopes per unit length along the
+tangent frame, from uv's derivatives. The two agree wherever the parametrisation is orthogonal
+(planes, spheres, cylinders, a bake).
+
+`space: tangent` (the default) gives the normal in the tangent frame (x along T, y along B, z
+along N): in a 2D bake it is the tangent-space normal map of `height` (`encode_normal` writes it
+as rgb), in a scene what a material's `normal` channel takes. `space: world` gives the world-space
+normal, for `surface(normal: ..., normal_space: world)`; with `form: gradient` it builds no tangent
+frame at all.
+
+Where the height does not change (a constant, a step's flat sides) the result is exactly (0, 0, 1)
+(or N); where the derivatives are degenerate (a surface seen edge-on, a uv that does not vary) the
+slope is 0; a height's jump gives the finite slope its derivative rule gives. A constant `scale`
+that is NaN or infinite is a diagnostic.""",
+          build=_bump, family=F, effect=BUMP)
+
+
+# ---------------------------------------------------------------- normal maps
+def _normal_from_map(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    rgb = _as(b, args[0], VEC3)
+    m = _flip_green(b, b.sub(b.mul(rgb, b.const(2.0)), b.const(1.0, VEC3)), node.attr("convention"))
+    fallback = b.const(UP, VEC3) if node.attr("space") == "tangent" else b.input("normal", VEC3)
+    return _unit_or(b, m, fallback)
+
+
+composite("normal_from_map", "normal_from_map(rgb: vec3, convention: enum(opengl|directx) = opengl, "
+          "space: enum(tangent|object) = tangent) -> vec3",
+          """A unit normal from a normal-map texel: `normalize(2·rgb − 1)`, the unperturbed normal where that is zero.
+
+Normal maps store x, y, z in [−1, 1] as colours in [0, 1] (read them as data: `texture n: 2d =
+"..." (data)`). `convention: opengl` (the default) takes green along +v (the bitangent); `directx`
+takes it along −v and negates y. A texel that is not unit length is normalised; one that decodes
+to the zero vector (rgb exactly ½) gives the unperturbed normal: (0, 0, 1) for `space: tangent`
+(the default, what a material's `normal` channel takes), the object's own `normal` for
+`space: object` (an object-space map, for `surface(normal: ..., normal_space: object)`).""",
+          build=_normal_from_map, family=F, effect=NORMAL_MAP)
+
+
+def _encode_normal(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    n = _flip_green(b, _as(b, args[0], VEC3), node.attr("convention"))
+    return _as(b, b.add(b.mul(n, b.const(0.5)), b.const(0.5, VEC3)), COLOR)
+
+
+composite("encode_normal", "encode_normal(n: vec3, convention: enum(opengl|directx) = opengl) -> color",
+          """A unit normal as a normal-map texel: `rgb = n·½ + ½` (y negated first for `convention: directx`).
+
+The inverse of `normal_from_map`: `output normals: color = encode_normal(bump(height, 0.05))`
+bakes a tangent-space normal map from a height. Write it as data (EXR, or a PNG/TIFF with the
+output's colour space left linear), not through a display transform.""",
+          build=_encode_normal, family=F)
+
+
+def _blend_normals(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    up = b.const(UP, VEC3)
+    base, detail = (_unit_or(b, _as(b, a, VEC3), up) for a in args)
+    if node.attr("mode") == "whiteout":
+        xy = b.add(b.swizzle(base, 0, 1), b.swizzle(detail, 0, 1))
+        z = b.mul(b.swizzle(base, 2), b.swizzle(detail, 2))
+        return _unit_or(b, b.op("construct", (xy, z), VEC3), up)
+    # Reoriented normal mapping: the detail rotated by the rotation that takes +z to the base.
+    t = b.add(base, up)
+    u = b.mul(detail, b.const((-1.0, -1.0, 1.0), VEC3))
+    r = b.sub(b.mul(t, b.div(b.dot(t, u), b.swizzle(t, 2))), u)
+    return _unit_or(b, r, up)
+
+
+composite("blend_normals", "blend_normals(base: vec3, detail: vec3, mode: enum(rnm|whiteout) = rnm) -> vec3",
+          """A detail normal map laid onto a base one, both tangent-space normals (from `normal_from_map`).
+
+`mode: rnm` (the default) is reoriented normal mapping (Barré-Brisebois & Hill 2012): the detail
+rotated by the rotation that takes +z to the base, `t = base + (0, 0, 1)`, `u = detail·(−1, −1, 1)`,
+`r = t·(t·u)/t.z − u`; a flat detail gives the base and a flat base the detail. `mode: whiteout`
+is `normalize((base.xy + detail.xy, base.z·detail.z))`, cheaper and flatter on strong details.
+Both inputs are normalised first (the zero vector counts as flat), and so is the result; a base
+pointing straight down (t.z = 0) gives −u normalised, finite.""",
+          build=_blend_normals, family=F, effect=NORMAL_MAP)
