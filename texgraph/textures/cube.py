@@ -13,7 +13,8 @@
   ``t' = ½(tc' − q_t·m')/m`` (``q = 2·(s, t) − 1``; 0 where m = 0), made finite like any
   derivative; then the 2D sampler's rules on a face of ``n × n`` texels (level, anisotropic count).
 * **Anisotropic taps** move the *direction*: tap k looks up ``r + (k/(N + 1) − ½)·D``, D the
-  major screen derivative of r, each through its own face, so no tap lands off a face.
+  major screen derivative of r, each through its own face, so no tap lands off a face (the 2D
+  sampler's loop, :func:`texgraph.textures.sampling.filter_taps`, with the face as the tap's locator).
 * **Seamless taps.**  A filter tap ``(i, j)`` of face f at a level of n texels is first clamped
   to ``[−n, 2n − 1]`` (at most a face beyond).  Inside the face it is that texel.  Outside in one
   axis it is the texel of the adjacent face reached by folding the face's plane over the edge:
@@ -31,15 +32,14 @@ Cube maps ignore ``wrap`` and the border colour: their filtering is seamless.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
 
+from . import sampling
 from .faces import cube_face_coords
 from ..types import PRECISIONS
-from .sampling import (Sampler, axis_taps, radial_weight, anisotropic_taps, finite_derivative,
-                       select_levels)
+from .sampling import Sampler, axis_taps, finite_derivative, radial_weight
 from .texture import Texture
 
 DIR_LIMIT = 2.0**126  # finite directions: every quotient and sum stays below float32's 2^128
@@ -131,23 +131,6 @@ def filter_level(level: np.ndarray, s: np.ndarray, t: np.ndarray, face: np.ndarr
     return acc / wsum[:, None] if filt == "smooth" else acc
 
 
-def _at_levels(tex: Texture, d: np.ndarray, s, t, face, filt: str) -> np.ndarray:
-    out = np.empty((d.shape[0], tex.channels), dtype=s.dtype)
-    for level in np.unique(d):
-        idx = np.nonzero(d == level)[0]
-        out[idx] = filter_level(tex.level(int(level)), s[idx], t[idx], face[idx], filt)
-    return out
-
-
-def _mip(tex: Texture, sampler: Sampler, s, t, face, r2) -> np.ndarray:
-    d0, d1, f = select_levels(r2, tex.level_count, sampler.mip)
-    a = _at_levels(tex, d0, s, t, face, sampler.filter)
-    if sampler.mip != "linear":
-        return a
-    b = _at_levels(tex, d1, s, t, face, sampler.filter)
-    return a * (1 - f)[:, None] + b * f[:, None]
-
-
 def face_derivative(st: np.ndarray, m: np.ndarray, d: np.ndarray) -> np.ndarray:
     """``(s', t')`` from a direction derivative's frame components ``d`` = (sc', tc', m') at face
     coordinates ``st`` and distance ``m`` (the quotient rule; 0 where m = 0), made finite."""
@@ -158,25 +141,14 @@ def face_derivative(st: np.ndarray, m: np.ndarray, d: np.ndarray) -> np.ndarray:
     return finite_derivative(np.where(m[:, None] == 0, F(0.0), num / safe).astype(st.dtype))
 
 
-@dataclass
-class Footprint:
-    """Where a cube-map lookup's taps go: the finite direction ``r`` and the major screen
-    derivative ``major`` (``(P, 3)``), the squared texel-space face footprints ``px``, ``py``,
-    the anisotropic tap count ``taps`` and the squared footprint of each tap, ``r2``."""
+class Footprint(sampling.Footprint):
+    """Where a cube-map lookup's taps go (:class:`texgraph.textures.sampling.Footprint`): the taps
+    move the finite direction ``r`` along its major screen derivative, and each is located by its
+    own face (``tap(k)`` gives ``(s, t, face)``)."""
 
-    r: np.ndarray
-    major: np.ndarray
-    px: np.ndarray
-    py: np.ndarray
-    taps: np.ndarray
-    r2: np.ndarray
-
-    def tap(self, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """The points that take tap ``k`` (1-based) and those taps' ``(s, t, face)``."""
-        F = self.r.dtype.type
-        idx = np.nonzero(self.taps >= k)[0]
-        off = F(k) / (self.taps[idx] + 1).astype(F) - F(0.5)
-        return idx, cube_face_coords(self.r[idx] + off[:, None] * self.major[idx])
+    @property
+    def r(self) -> np.ndarray:
+        return self.origin
 
 
 def footprint(tex: Texture, anisotropy: int, r: np.ndarray, ddx: np.ndarray, ddy: np.ndarray) -> Footprint:
@@ -192,9 +164,7 @@ def footprint(tex: Texture, anisotropy: int, r: np.ndarray, ddx: np.ndarray, ddy
     ey = face_derivative(c[:, :2], m, in_frame(ddy, face)) * n
     px = ex[:, 0] * ex[:, 0] + ex[:, 1] * ex[:, 1]
     py = ey[:, 0] * ey[:, 0] + ey[:, 1] * ey[:, 1]
-    taps = anisotropic_taps(px, py, anisotropy)
-    major = np.where((px >= py)[:, None], ddx, ddy)
-    return Footprint(r, major, px, py, taps, np.maximum(px, py) / (taps * taps).astype(F))
+    return Footprint.of(r, ddx, ddy, px, py, anisotropy, cube_face_coords)
 
 
 def sample(tex: Texture, sampler: Sampler, coords: Sequence, dx: Sequence | None = None,
@@ -216,8 +186,8 @@ def sample(tex: Texture, sampler: Sampler, coords: Sequence, dx: Sequence | None
     shape = arrays[0].shape
     flat = np.stack([a.reshape(-1) for a in arrays], axis=-1)  # (P, 9)
     fp = footprint(tex, sampler.anisotropy, flat[:, 0:3], flat[:, 3:6], flat[:, 6:9])
-    acc = np.zeros((flat.shape[0], tex.channels), dtype=F)
-    for k in range(1, sampler.anisotropy + 1):
-        idx, ck = fp.tap(k)
-        acc[idx] = acc[idx] + _mip(tex, sampler, ck[:, 0], ck[:, 1], ck[:, 2].astype(np.int64), fp.r2[idx])
-    return (acc / fp.taps.astype(F)[:, None]).reshape(shape + (tex.channels,))
+
+    def at_level(level: np.ndarray, idx: np.ndarray, c: np.ndarray) -> np.ndarray:
+        return filter_level(level, c[:, 0], c[:, 1], c[:, 2].astype(np.int64), sampler.filter)
+
+    return sampling.filter_taps(tex, sampler, fp, at_level).reshape(shape + (tex.channels,))

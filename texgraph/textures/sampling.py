@@ -20,7 +20,10 @@ are in docs/textures.md.  In brief, for a tap coordinate ``u`` on an axis of ``n
   ``λ − ⌊λ⌋`` with ``λ = clamp(½·log2 max(ρ², 1), 0, levels − 1)``.
 * **Anisotropy**: ``N = min(a_max, ⌈Pmax/Pmin⌉)`` (the least ``N`` with ``N²·Pmin² ≥ Pmax²``;
   Pmin = 0 gives ``a_max``) taps at ``p + (k/(N + 1) − ½)·D``, ``k = 1..N``, along the major
-  derivative ``D``, each at the level of ``ρ² = Pmax²/N²``, averaged.
+  derivative ``D``, each at the level of ``ρ² = Pmax²/N²``, averaged.  That loop is one for
+  every kind (:class:`Footprint`, :func:`filter_taps`; a cube map's too): a kind gives its
+  footprint ``Pₓ², Pᵧ²`` and its one-level lookup, as the cases of the GLSL's ``texture_sample``
+  template do.
 
 A 1D texture is sampled as a 2D texture one texel high at ``v = ½`` with clamp to edge in v.
 Derivative components are made finite first (NaN → 0, clamped to ±2^32: a footprint of 2^32
@@ -29,7 +32,7 @@ texture widths already selects the coarsest level), so every result is finite.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -203,24 +206,6 @@ def select_levels(r2: np.ndarray, levels: int, mip: str) -> tuple[np.ndarray, np
     return d0, np.minimum(d0 + 1, levels - 1), f
 
 
-def _at_levels(tex: Texture, d: np.ndarray, points, layer, wraps, filt, border) -> np.ndarray:
-    out = np.empty((d.shape[0], tex.channels), dtype=points[0].dtype)
-    for level in np.unique(d):
-        idx = np.nonzero(d == level)[0]
-        out[idx] = filter_level(tex.level(int(level)), [p[idx] for p in points],
-                                None if layer is None else layer[idx], wraps, filt, border)
-    return out
-
-
-def _mip(tex: Texture, sampler: Sampler, points, layer, r2, wraps, border) -> np.ndarray:
-    d0, d1, f = select_levels(r2, tex.level_count, sampler.mip)
-    a = _at_levels(tex, d0, points, layer, wraps, sampler.filter, border)
-    if sampler.mip != "linear":
-        return a
-    b = _at_levels(tex, d1, points, layer, wraps, sampler.filter, border)
-    return a * (1 - f)[:, None] + b * f[:, None]
-
-
 def anisotropic_taps(px: np.ndarray, py: np.ndarray, a_max: int) -> np.ndarray:
     """N = min(a_max, ⌈Pmax/Pmin⌉) from the squared lengths, by exact comparisons."""
     lo, hi = np.minimum(px, py), np.maximum(px, py)
@@ -233,6 +218,72 @@ def anisotropic_taps(px: np.ndarray, py: np.ndarray, a_max: int) -> np.ndarray:
 def finite_derivative(d: np.ndarray) -> np.ndarray:
     """A derivative component made finite: NaN → 0, clamped to ±DERIV_LIMIT."""
     return np.where(np.isnan(d), 0, np.clip(d, -DERIV_LIMIT, DERIV_LIMIT)).astype(d.dtype)
+
+
+# ---- the anisotropic tap loop, one for every kind (texture.glsl's texture_sample template)
+
+@dataclass
+class Footprint:
+    """Where a lookup's anisotropic taps go: the point ``origin`` they move from along the major
+    screen derivative ``major`` (each ``(P, d)``), the squared texel-space footprints ``px``,
+    ``py`` (the kind's), the tap count ``taps`` and the squared footprint of each tap, ``r2``;
+    ``locate`` turns tap points into the kind's level-lookup coordinates (a cube map: face
+    coordinates; None: the points themselves)."""
+
+    origin: np.ndarray
+    major: np.ndarray
+    px: np.ndarray
+    py: np.ndarray
+    taps: np.ndarray
+    r2: np.ndarray
+    locate: Callable[[np.ndarray], np.ndarray] | None = None
+
+    @classmethod
+    def of(cls, origin: np.ndarray, dx: np.ndarray, dy: np.ndarray, px: np.ndarray, py: np.ndarray,
+           a_max: int, locate: Callable[[np.ndarray], np.ndarray] | None = None) -> "Footprint":
+        """The footprint of points ``origin`` with finite screen derivatives ``dx``, ``dy``
+        (``(P, d)``) whose squared texel-space lengths are ``px``, ``py``: N = min(a_max,
+        ⌈Pmax/Pmin⌉) taps along the longer derivative, each at ``ρ² = max(px, py)/N²``."""
+        F = px.dtype.type
+        taps = anisotropic_taps(px, py, a_max)
+        major = np.where((px >= py)[:, None], dx, dy)
+        return cls(origin, major, px, py, taps, np.maximum(px, py) / (taps * taps).astype(F), locate)
+
+    def tap(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """The points that take tap ``k`` (1-based) and that tap's coordinates for them: the point
+        ``origin + (k/(N + 1) − ½)·major``, located."""
+        F = self.origin.dtype.type
+        idx = np.nonzero(self.taps >= k)[0]
+        off = F(k) / (self.taps[idx] + 1).astype(F) - F(0.5)
+        p = self.origin[idx] + off[:, None] * self.major[idx]
+        return idx, p if self.locate is None else self.locate(p)
+
+
+LevelLookup = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+
+
+def filter_taps(tex: Texture, sampler: Sampler, fp: Footprint, at_level: LevelLookup) -> np.ndarray:
+    """The mean of ``fp``'s taps, each filtered at the level(s) its ``r2`` selects and blended:
+    ``at_level(level, idx, coords)`` interpolates one level (``(slices, h, w, c)``) for points
+    ``idx`` at their tap's ``coords``.  Returns ``(P, channels)``."""
+    F = fp.px.dtype.type
+    d0, d1, f = select_levels(fp.r2, tex.level_count, sampler.mip)
+    acc = np.zeros((fp.px.shape[0], tex.channels), dtype=F)
+
+    def at(d: np.ndarray, idx: np.ndarray, coords: np.ndarray) -> np.ndarray:
+        out = np.empty((idx.shape[0], tex.channels), dtype=F)
+        for level in np.unique(d):
+            sub = np.nonzero(d == level)[0]
+            out[sub] = at_level(tex.level(int(level)), idx[sub], coords[sub])
+        return out
+
+    for k in range(1, sampler.anisotropy + 1):
+        idx, coords = fp.tap(k)
+        a = at(d0[idx], idx, coords)
+        if sampler.mip == "linear":
+            a = a * (1 - f[idx])[:, None] + at(d1[idx], idx, coords) * f[idx][:, None]
+        acc[idx] = acc[idx] + a
+    return acc / fp.taps.astype(F)[:, None]
 
 
 def sample(tex: Texture, sampler: Sampler, coords: Sequence, dx: Sequence | None = None,
@@ -275,15 +326,12 @@ def sample(tex: Texture, sampler: Sampler, coords: Sequence, dx: Sequence | None
         ex, ey = a * F(n), b * F(n)
         px = ex * ex if px is None else px + ex * ex
         py = ey * ey if py is None else py + ey * ey
-    n = anisotropic_taps(px, py, sampler.anisotropy)
-    major = [np.where(px >= py, a, b) for a, b in zip(dxs, dys)]
-    r2 = np.maximum(px, py) / (n * n).astype(F)
+    fp = Footprint.of(np.stack(pts, axis=-1), np.stack(dxs, axis=-1), np.stack(dys, axis=-1), px, py,
+                      sampler.anisotropy)
     border = np.asarray(sampler.border[:tex.channels], dtype=F)
-    acc = np.zeros((pts[0].shape[0], tex.channels), dtype=F)
-    for k in range(1, sampler.anisotropy + 1):
-        idx = np.nonzero(n >= k)[0]
-        off = F(k) / (n[idx] + 1).astype(F) - F(0.5)
-        tap = [p[idx] + off * m[idx] for p, m in zip(pts, major)]
-        acc[idx] = acc[idx] + _mip(tex, sampler, tap, None if layer is None else layer[idx], r2[idx],
-                                   wraps, border)
-    return (acc / n.astype(F)[:, None]).reshape(shape + (tex.channels,))
+
+    def at_level(level: np.ndarray, idx: np.ndarray, p: np.ndarray) -> np.ndarray:
+        return filter_level(level, list(p.T), None if layer is None else layer[idx], wraps, sampler.filter,
+                            border)
+
+    return filter_taps(tex, sampler, fp, at_level).reshape(shape + (tex.channels,))
