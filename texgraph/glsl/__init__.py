@@ -29,6 +29,7 @@ import textwrap
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
+from typing import Iterable
 
 from ..types import Type
 from .names import PREFIX, check_helper_name
@@ -61,14 +62,19 @@ class Case:
 
 @lru_cache(maxsize=1)
 def library() -> dict[tuple[str, str | None], Helper]:
+    files = sorted(resources.files(__package__).iterdir(), key=lambda p: p.name)
+    return parse(f.read_text(encoding="utf-8") for f in files if f.name.endswith(".glsl"))
+
+
+def parse(sources: Iterable[str]) -> dict[tuple[str, str | None], Helper]:
+    """The helpers of ``.glsl`` texts (the library's files, in order), keyed by (name, variant);
+    a case of one text may be a member of another's ``over``."""
     sections: list[tuple[tuple, str]] = []
     cases: dict[str, Case] = {}
-    for f in sorted(resources.files(__package__).iterdir(), key=lambda p: p.name):
-        if not f.name.endswith(".glsl"):
-            continue
+    for source in sources:
         current: list[str] | None = None
         header = None
-        for line in f.read_text(encoding="utf-8").splitlines() + ["//! helper _end"]:
+        for line in source.splitlines() + ["//! helper _end"]:
             m = _HEADER.match(line) or _CASE.match(line)
             if m:
                 if header is not None:
