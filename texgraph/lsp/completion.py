@@ -10,9 +10,9 @@ import re
 from dataclasses import dataclass
 
 from ..lang import ast
-from ..lang.resolve import SWIZZLE_SETS
+from ..lang.coerce import SWIZZLE_SETS
 from ..types import BY_NAME
-from .analysis import Definition, Document
+from .analysis import Document, Entry
 
 DECLARATION_KEYWORDS = ("import", "param", "let", "output", "fn")
 EXPRESSION_KEYWORDS = ("if", "then", "else", "and", "or", "not", "true", "false")
@@ -32,7 +32,7 @@ _TOKEN = re.compile(r"""
 @dataclass(frozen=True)
 class Completion:
     label: str
-    kind: str  # a Definition kind, or 'member', 'type', 'keyword'
+    kind: str  # a definition's kind (texgraph.lang.symbols), or 'member', 'type', 'keyword'
     detail: str = ""
     doc: str = ""
     insert: str | None = None  # text to insert, when not the label
@@ -148,7 +148,7 @@ def _call_state(callee: str, header: bool, args: list[_Tok]) -> _Call:
     return _Call(callee, header, given, positional, not segments[-1])
 
 
-def _definition_item(d: Definition, rank: int) -> Completion:
+def _definition_item(d: Entry, rank: int) -> Completion:
     return Completion(d.name, d.kind, d.detail, d.doc, rank=rank)
 
 
