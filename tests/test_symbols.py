@@ -203,3 +203,16 @@ def test_every_reference_in_the_examples_names_its_definition(path):
         d = o.definition.span
         if d is not None:
             assert doc.source(d) == o.definition.name, (d, o.definition)
+
+
+def test_the_language_server_follows_the_compilers_scopes():
+    """What the table knows beyond a name-by-name guess: a scene declaration's constructor (not the
+    op of the same name), and a texture named inside a fn (the resolver reads the top level's)."""
+    text = ('texture sky: 2d = "textures/globe.png"\nfn look(p: vec2) -> color {\n    return sample(sky, p).rgb\n}\n'
+            "camera c = perspective(eye: (0, 1, 4))\nenvironment env = latlong(texture: sky)\n"
+            "material m = surface(albedo: look(uv))\nobject ball = sphere(material: m)\n")
+    doc = Document(text, str(ROOT / "examples" / "scope.tg"))
+    hover = doc.hover(*position(text, "latlong"))
+    assert "latlong(texture: texture" in hover.text and "environment constructor" in hover.text
+    assert doc.references(*position(text, "sky")) == [name_span(text, doc.file, marker, 3) for marker in
+                                                     ("sky:", "sky, p", "sky)")]
