@@ -99,7 +99,20 @@ def expected_8bit(values: np.ndarray, is_color: bool) -> np.ndarray:
 def test_check_clean_file(graph_file):
     r = run("check", graph_file)
     assert r.exit_code == 0
-    assert r.stdout == "" and r.stderr == ""
+    assert r.stdout == "" and r.stderr == "checked 1 file: no errors, 0 warnings\n"
+
+
+def test_check_and_compile_read_standard_input(tmp_path, monkeypatch):
+    (tmp_path / "lib.tg").write_text("fn twice(x: float) -> float {\n    return 2 * x\n}\n")
+    monkeypatch.chdir(tmp_path)  # imports from stdin resolve from the working directory
+    src = 'import "lib.tg"\noutput o: float = twice(uv.x)\n'
+    r = CliRunner().invoke(cli, ["check", "-"], input=src)
+    assert r.exit_code == 0 and r.stderr == "checked 1 file: no errors, 0 warnings\n"
+    r = CliRunner().invoke(cli, ["compile", "-"], input=src)
+    assert r.exit_code == 0 and "tg_out_o" in r.stdout
+    r = CliRunner().invoke(cli, ["check", "-"], input="output o: float = sine(1)\n")
+    assert r.exit_code == 1 and r.stderr.startswith("<stdin>:1:19: error: unknown op 'sine'")
+    assert "checked" not in r.stderr  # the summary is for success
 
 
 def test_check_bad_file_text(bad_file):
@@ -111,6 +124,7 @@ def test_check_bad_file_text(bad_file):
     assert lines[1] == "    output height: float = sine(position.x * scale)"
     assert lines[2] == "    " + " " * 23 + "^~~~"
     assert lines[3] == "  hint: did you mean 'sin'?"
+    assert lines[4:] == []  # no summary line after an error
 
 
 def test_check_json(graph_file, bad_file):
@@ -176,7 +190,7 @@ def test_exit_status_and_streams_through_a_real_process(graph_file, bad_file):
     script = shutil.which("texgraph", path=str(Path(sys.executable).parent))
     assert script, "the console script 'texgraph' is installed beside the interpreter"
     p = subprocess.run([script, "check", graph_file], capture_output=True, text=True)
-    assert p.returncode == 0 and p.stdout == p.stderr == ""
+    assert p.returncode == 0 and p.stdout == "" and p.stderr == "checked 1 file: no errors, 0 warnings\n"
 
 
 def test_usage_mistakes_are_diagnostics_with_exit_1(graph_file):

@@ -275,6 +275,38 @@ def test_exit_status_1_on_mistakes(tmp_path):
     assert run([str(ok), "--heatmap", str(tmp_path / "diff.jpg")]).exit_code == 1
 
 
+def test_json_reports_a_file_that_cannot_be_checked(tmp_path):
+    f = tmp_path / "bad.tg"
+    f.write_text("output h: float = sine(position.x)\n")
+    result = run([str(f), "--json"])
+    assert result.exit_code == 1 and "bad.tg:1:19: error: unknown op 'sine'" in result.stderr
+    data = json.loads(result.stdout)
+    assert data["pass"] is False and data["diagnostics"][0]["message"] == "unknown op 'sine'"
+    assert data["diagnostics"][0]["line"] == 1 and data["diagnostics"][0]["column"] == 19
+
+
+def test_progress_names_the_steps_on_stderr_only(gl_context, tmp_path):
+    f = tmp_path / "p.tg"
+    f.write_text("output h: float = sin(position.x * 6)\n")
+    steps = []
+    cc.crosscheck(compile_file(f).graph, 8, 8, progress=lambda done, total: steps.append((done, total)))
+    assert steps == [(k, cc.STEPS) for k in range(1, cc.STEPS + 1)]
+    shown = run([str(f), "--size", "8x8", "--progress"])
+    assert shown.exit_code == 0 and "crosscheck p.tg" in shown.stderr and "crosscheck p.tg" not in shown.stdout
+    assert "crosscheck p.tg" not in run([str(f), "--size", "8x8", "--no-progress"]).stderr
+
+
+def test_a_fully_flagged_output_gives_no_worst_ratio():
+    # With every pixel flagged there is no steady pixel whose ratio to report: the summary says
+    # so instead of "worst 0 of it".
+    zeros, tol = np.zeros((4, 4, 1)), np.full((4, 4, 1), 1e-7)
+    flagged = cc.compare("h", zeros, zeros + 1e-8, zeros, tol, np.ones((4, 4), dtype=bool))
+    steady = cc.compare("g", zeros, zeros, zeros, tol, np.zeros((4, 4), dtype=bool))
+    text = cc._text_report(cc.Report([flagged, steady], "test renderer", 4, 4))
+    assert "PASS h: " in text and "(every pixel flagged)" in text.splitlines()[1]
+    assert "(worst 0 of it)" in text.splitlines()[2]
+
+
 def test_set_overrides_params(gl_context, tmp_path):
     f = tmp_path / "k.tg"
     f.write_text("param k: float = 1 in [0, 2000]\noutput h: float = sin(position.x * k)\n")

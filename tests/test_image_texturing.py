@@ -263,7 +263,7 @@ def test_warnings_reach_stderr_of_check_compile_and_render_with_exit_0(tmp_path)
         lines = r.stderr.splitlines()
         assert lines[0] == f"{path}:2:19: {WARNING}", args[0]
         assert lines[2].strip().startswith("^") and lines[3].startswith("  hint: docs/textures.md")
-        assert "error" not in r.stderr
+        assert ": error:" not in r.stderr
     assert (tmp_path / "o.png").is_file()
     r = CliRunner().invoke(cli, ["check", "--format", "json", str(path)])
     assert r.exit_code == 0

@@ -4,11 +4,9 @@ stdout carries data (GLSL, JSON, the op reference); diagnostics, logs and progre
 """
 from __future__ import annotations
 
-import contextlib
 import os
 import sys
 from pathlib import Path
-from typing import Callable, Iterator
 
 import click
 
@@ -16,7 +14,7 @@ from . import __version__, manifest, opsdoc, watch
 from .backends.registry import BACKENDS, DEFAULT as DEFAULT_BACKEND, help_text as backend_help
 from .backends.glsl import TARGETS, generate
 from .commandline import (EXIT_OK, EXIT_USER, StdoutFailed, abandon_stdout, diagnosing, emit, finish_stdout,
-                          parse_size, report, set_option, size_option)
+                          parse_size, progress_bar, report, set_option, size_option)
 from .diagnostics import CompileError, Diagnostic, escape, render_json
 from .fmt import expand, format_bytes, format_file, read_stdin
 from .io import color, images
@@ -27,7 +25,8 @@ from .lsp import DEFAULT_DEBOUNCE_MS
 from .params import Assignment, check_declared, overrides, parse_assignments
 from .passes import effects
 from .passes.derive import DERIVATIVES
-from .pipeline import compile_file, input_files
+from .lang.parse import decode_source
+from .pipeline import Compiled, compile_file, compile_text, input_files
 
 EXIT_INTERNAL = 4  # a bug in texgraph (the last-resort handler in _Group.main)
 DEFAULT_TILE = 128  # cpu tiles of 128x128 pixels
@@ -102,24 +101,43 @@ def _check_outputs(outputs: list[str], inputs: list[str]) -> None:
                                       hint="choose another output path")) from None
 
 
+STDIN_NAME = "<stdin>"  # how diagnostics name a source read from standard input ('-')
+
+
+def _compile(file: str, outputs: list[str] | None = None, **options) -> Compiled:
+    """Compile a file, or standard input for '-' (its imports resolve from the working directory)."""
+    if file != "-":
+        return compile_file(file, outputs, **options)
+    return compile_text(decode_source(STDIN_NAME, read_stdin()), STDIN_NAME, outputs, **options)
+
+
 # ---------------------------------------------------------------------------------------- check
 @cli.command()
 @click.argument("files", nargs=-1, required=True, metavar="FILE...")
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text", show_default=True,
-              help="text: diagnostics on stderr. json: one object {\"diagnostics\": [...]} on stdout.")
+              help="text: diagnostics on stderr, and a summary line on success. json: one object {\"diagnostics\": [...]} "
+                   "on stdout.")
 def check(files: tuple[str, ...], fmt: str) -> int:
-    """Check FILEs for mistakes without generating anything; exit 1 if any has an error."""
+    """Check FILEs for mistakes without generating anything ('-': standard input); exit 1 if any
+    has an error."""
     diags: list[Diagnostic] = []
     for f in files:
         try:
-            diags.extend(compile_file(f).graph.warnings)
+            diags.extend(_compile(f).graph.warnings)
         except CompileError as e:
             diags.extend(e.diagnostics)
+    errors = sum(d.severity == "error" for d in diags)
     if fmt == "json":
         emit(render_json(diags))
     else:
         report(diags)
-    return EXIT_USER if any(d.severity == "error" for d in diags) else EXIT_OK
+        if not errors:
+            click.echo(f"checked {_count(len(files), 'file')}: no errors, {_count(len(diags), 'warning')}", err=True)
+    return EXIT_USER if errors else EXIT_OK
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}{'' if n == 1 else 's'}"
 
 
 # -------------------------------------------------------------------------------------- compile
@@ -148,12 +166,12 @@ _DERIVATIVES_OPTION = click.option(
 @diagnosing
 def compile_command(file: str, target: str, out: str | None, standalone: bool, reflect: str | None,
                     outputs: tuple[str, ...], dump_ir: bool, explain: bool, derivatives: str) -> int:
-    """Compile FILE to GLSL: one function per output (same input, same bytes)."""
+    """Compile FILE ('-': standard input) to GLSL: one function per output (same input, same bytes)."""
     if out in (None, "-") and reflect == "-":
         raise CompileError(Diagnostic("the GLSL and the manifest cannot both go to standard output", None,
                                       hint="give -o PATH or --reflect PATH a file"))
-    compiled = compile_file(file, list(outputs) or None, keep_stages=dump_ir, derivatives=derivatives)
-    _check_outputs([p for p in (out, reflect) if p], input_files(compiled.graph, file))
+    compiled = _compile(file, list(outputs) or None, keep_stages=dump_ir, derivatives=derivatives)
+    _check_outputs([p for p in (out, reflect) if p], input_files(compiled.graph, None if file == "-" else file))
     report(compiled.graph.warnings)
     for stage, text in compiled.stages:
         click.echo(f"---- IR after {stage} ----\n{text}", err=True)
@@ -171,29 +189,6 @@ def compile_command(file: str, target: str, out: str | None, standalone: bool, r
 
 
 # --------------------------------------------------------------------------------------- render
-@contextlib.contextmanager
-def _progress(label: str) -> Iterator[Callable[[int, int], None]]:
-    """A ``progress(done, total)`` callback drawing a bar on stderr, only when stderr is a
-    terminal and the render has more than one tile; stdout is never touched."""
-    state: dict = {}
-
-    def update(done: int, total: int) -> None:
-        if "bar" not in state:
-            if total <= 1 or not sys.stderr.isatty():
-                state["bar"] = None
-            else:
-                state["bar"] = click.progressbar(length=total, label=label, file=sys.stderr)
-                state["bar"].__enter__()
-        if state["bar"] is not None:
-            state["bar"].update(done - state["bar"].pos)
-
-    try:
-        yield update
-    finally:
-        if state.get("bar") is not None:
-            state["bar"].__exit__(None, None, None)
-
-
 def _render_options(backend: str, precision: str, tile: int | None, out: str | None, out_dir: str | None,
                     ext: str | None, files: tuple[str, ...]) -> list[Diagnostic]:
     """The option combinations render refuses, as diagnostics."""
@@ -358,7 +353,7 @@ def _render_one(file: str, graph: Graph, dests: dict[str, Path], size: tuple[int
     chosen = BACKENDS[backend]
     with scene_render.mesh_inputs(graph, w, h, chosen.mesh_pass) as extra:
         side = tile or DEFAULT_TILE
-        with _progress(Path(file).name) as progress:
+        with progress_bar(Path(file).name) as progress:
             pixels = chosen.render(graph, w, h, params=values, extra=extra, precision=precision,
                                    tile_pixels=side * side, progress=progress)
     for name, path in dests.items():

@@ -4,11 +4,12 @@ so a command defined in another module (``texgraph crosscheck``) can use them wi
 cycle."""
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
 import re
 import sys
-from typing import Any, Callable, Iterable
+from typing import Any, Callable, Iterable, Iterator
 
 import click
 
@@ -117,3 +118,26 @@ def diagnosing(fn: Callable[..., int | None]) -> Callable[..., int]:
 
     return wrapper
 
+
+
+@contextlib.contextmanager
+def progress_bar(label: str, force: bool = False) -> Iterator[Callable[[int, int], None]]:
+    """A ``progress(done, total)`` callback drawing a bar on stderr, only when stderr is a
+    terminal (or ``force``) and there is more than one step; stdout is never touched."""
+    state: dict = {}
+
+    def update(done: int, total: int) -> None:
+        if "bar" not in state:
+            if total <= 1 or not (force or sys.stderr.isatty()):
+                state["bar"] = None
+            else:
+                state["bar"] = click.progressbar(length=total, label=label, file=sys.stderr)
+                state["bar"].__enter__()
+        if state["bar"] is not None:
+            state["bar"].update(done - state["bar"].pos)
+
+    try:
+        yield update
+    finally:
+        if state.get("bar") is not None:
+            state["bar"].__exit__(None, None, None)

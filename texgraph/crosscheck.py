@@ -18,16 +18,21 @@ opposite sides.  A check passes when every unflagged pixel is within its toleran
 """
 from __future__ import annotations
 
+import functools
 import json
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
 
 import click
 import numpy as np
 
 from .backends import interp
 from .backends.registry import BACKENDS
-from .commandline import EXIT_OK, diagnosing, emit, parse_size, set_option, size_option
+from .backends.gl import GLUnavailable
+from .commandline import EXIT_OK, diagnosing, emit, parse_size, progress_bar, set_option, size_option
+from .diagnostics import CompileError, Diagnostic
 from .io import images
 from .ir import Graph, Node
 from .ops.precision import EPS, FLT_MIN, INPUT_ERROR, Rule, Site, any_component
@@ -403,17 +408,32 @@ def compare(name: str, cpu: np.ndarray, gpu: np.ndarray, ref: np.ndarray, tol: n
         passed=passed, ratio=ratio, over=over, flagged=flagged)
 
 
-def crosscheck(graph: Graph, width: int, height: int, params: dict[str, tuple] | None = None) -> Report:
+STEPS = 5  # the mesh pass, three renders and the bounds: what ``progress`` counts
+
+
+def crosscheck(graph: Graph, width: int, height: int, params: dict[str, tuple] | None = None,
+               progress: Callable[[int, int], None] | None = None) -> Report:
     """Render every output of ``graph`` with the interpreter (float32), the GL runner and the
     float64 interpreter, and compare the first two against the derived per-pixel tolerance.
     ``params`` are validated overrides (see :func:`texgraph.params.overrides`).  A scene's mesh
     pass runs once, on the CPU, and both backends shade its records (the mesh passes themselves
-    are compared in tests/test_mesh.py)."""
+    are compared in tests/test_mesh.py).  ``progress(done, STEPS)`` is called after each step."""
+    step = iter(range(1, STEPS + 1))
+
+    def done() -> None:
+        if progress:
+            progress(next(step), STEPS)
+
     extra = scene_render.mesh_records(graph, width, height, REFERENCE.mesh_pass)
+    done()
     cpu = REFERENCE.render(graph, width, height, params=params, extra=extra)
+    done()
     ref = REFERENCE.render(graph, width, height, params=params, extra=extra, precision="f64")
+    done()
     gpu = CHECKED.render(graph, width, height, params=params, extra=extra)
+    done()
     bounds = tolerance(graph, width, height, params, extra=extra)
+    done()
     outputs = [compare(n, cpu[n], gpu[n], ref[n], bounds.tolerance[n], bounds.flagged[n]) for n in graph.outputs]
     return Report(outputs, CHECKED.renderer(), width, height)
 
@@ -445,9 +465,12 @@ def write_heatmap(path: str, report: Report) -> None:
 def _text_report(report: Report) -> str:
     lines = [f"crosscheck {report.width}x{report.height}: {REFERENCE.name} (float32) vs {CHECKED.name} ({report.renderer})"]
     for o in report.outputs:
-        ratio = "unbounded" if o.max_ratio is None else f"{o.max_ratio:.3g}"
+        if o.flagged_fraction >= 1:  # no steady pixel: there is no worst ratio to give
+            worst = "every pixel flagged"
+        else:
+            worst = "worst " + ("unbounded" if o.max_ratio is None else f"{o.max_ratio:.3g}") + " of it"
         lines.append(f"  {'PASS' if o.passed else 'FAIL'} {o.name}: max_abs {o.max_abs:.3g}, rmse {o.rmse:.3g}, "
-                     f"tolerance {o.tolerance:.3g} (worst {ratio} of it), over {o.over_fraction:.2%}, "
+                     f"tolerance {o.tolerance:.3g} ({worst}), over {o.over_fraction:.2%}, "
                      f"flagged {o.flagged_fraction:.2%}")
     lines.append("pass" if report.passed else "FAIL")
     return "\n".join(lines)
@@ -456,29 +479,52 @@ def _text_report(report: Report) -> str:
 @click.command("crosscheck")
 @click.argument("file", type=click.Path(dir_okay=False))
 @size_option("256x256")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
+@click.option("--json", "as_json", is_flag=True,
+              help="Print one JSON object on stdout: the report, or {\"pass\": false, \"diagnostics\": [...]} "
+                   "when FILE cannot be checked.")
 @click.option("--heatmap", "heatmap_path", metavar="PNG", help="Write the per-pixel error as an image.")
+@click.option("--progress/--no-progress", default=None,
+              help="Show the steps on stderr  [default: when stderr is a terminal]")
 @set_option()
 @click.pass_context
 def crosscheck_command(ctx: click.Context, file: str, size: str, as_json: bool, heatmap_path: str | None,
-                       sets: tuple[str, ...]) -> None:
+                       progress: bool | None, sets: tuple[str, ...]) -> None:
     """Render FILE with the interpreter and with GLSL, compare every output pixel by pixel.
 
     Exit status 0 when every output is within its tolerance (docs/crosscheck.md), 3 when one is
     not, 1 for a mistake in the input or the command line, 2 without an OpenGL context.
     """
-    ctx.exit(_crosscheck_file(file, size, as_json, heatmap_path, sets))
+    ctx.exit(_crosscheck_file(file, size, as_json, heatmap_path, progress, sets))
+
+
+def _json_failure(fn: Callable[..., int]) -> Callable[..., int]:
+    """With ``--json``, a file that cannot be checked is also a JSON object on stdout."""
+
+    @functools.wraps(fn)
+    def wrapper(file: str, size: str, as_json: bool, *args: Any) -> int:
+        try:
+            return fn(file, size, as_json, *args)
+        except (CompileError, GLUnavailable) as e:
+            if as_json:
+                diags = e.diagnostics if isinstance(e, CompileError) else [Diagnostic(str(e), None)]
+                emit(json.dumps({"pass": False, "diagnostics": [d.to_json() for d in diags]}))
+            raise
+
+    return wrapper
 
 
 @diagnosing
-def _crosscheck_file(file: str, size: str, as_json: bool, heatmap_path: str | None, sets: tuple[str, ...]) -> int:
+@_json_failure
+def _crosscheck_file(file: str, size: str, as_json: bool, heatmap_path: str | None, progress: bool | None,
+                     sets: tuple[str, ...]) -> int:
     w, h = parse_size(size)
     assignments = parse_assignments(sets)
     graph = compile_file(file).graph
     values = overrides(graph, assignments)
     if heatmap_path:
         images.check_depth(heatmap_path, None, False)  # an unsupported format is reported before rendering
-    report = crosscheck(graph, w, h, values)
+    with progress_bar(f"crosscheck {Path(file).name}", force=bool(progress)) as update:
+        report = crosscheck(graph, w, h, values, progress=None if progress is False else update)
     if heatmap_path:
         write_heatmap(heatmap_path, report)
     if as_json:
