@@ -24,7 +24,7 @@ import numpy as np
 
 from ..diagnostics import CompileError, Diagnostic
 from ..ir import Node, NodeBuilder
-from ..types import BOOL, COLOR, FLOAT, VEC2, VEC3
+from ..types import BOOL, FLOAT, VEC2, VEC3
 from .evaluate import Eval, eval_node
 from .registry import composite, get
 
@@ -195,15 +195,16 @@ to the zero vector (rgb exactly ½) gives the unperturbed normal: (0, 0, 1) for 
 
 def _encode_normal(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
     n = _flip_green(b, _as(b, args[0], VEC3), node.attr("convention"))
-    return _as(b, b.add(b.mul(n, b.const(0.5)), b.const(0.5, VEC3)), COLOR)
+    return b.add(b.mul(n, b.const(0.5)), b.const(0.5, VEC3))
 
 
-composite("encode_normal", "encode_normal(n: vec3, convention: enum(opengl|directx) = opengl) -> color",
+composite("encode_normal", "encode_normal(n: vec3, convention: enum(opengl|directx) = opengl) -> vec3",
           """A unit normal as a normal-map texel: `rgb = n·½ + ½` (y negated first for `convention: directx`).
 
-The inverse of `normal_from_map`: `output normals: color = encode_normal(bump(height, 0.05))`
-bakes a tangent-space normal map from a height. Write it as data (EXR, or a PNG/TIFF with the
-output's colour space left linear), not through a display transform.""",
+The inverse of `normal_from_map`: `output normals: vec3 = encode_normal(bump(height, 0.05))`
+bakes a tangent-space normal map from a height. The result is data, a `vec3`, so an output of
+it is written to PNG and TIFF as it is (a `color` output would be sRGB-encoded), ready to be read
+back with `texture n: 2d = "..." (data)`.""",
           build=_encode_normal, family=F)
 
 

@@ -10,6 +10,8 @@ from ..inputs import MESH_INPUTS, SEEDS
 from ..ir import Graph, Node
 from ..ops.registry import get
 
+# Effect markers whose nodes read the derivative seeds (the scene's frame, relief's bump).
+DERIVATIVE_EFFECTS = ("tangent frame", "bump mapping 'bump'")
 
 
 @dataclass(frozen=True)
@@ -57,10 +59,11 @@ def analyse(graph: Graph) -> list[Effect]:
             _one(effects, seen, f"{kind} '{n.op}'", n)
     seeds = [n for n in nodes if n.op == "input" and n.attr("name") in SEEDS]
     if seeds:
-        # Who asked for the derivative pass's nodes: each texture lookup's footprint and the
-        # tangent frame (listed as its own effect too); a bare dx/dy is named by its first user.
+        # Who asked for the derivative pass's nodes: each texture lookup's footprint, the tangent
+        # frame and bump mapping (listed as effects of their own too); a bare dx/dy is named by
+        # its first user.
         askers = [n for n in nodes if (n.op == "sample" and any(graph.nodes[a].op != "const" for a in n.args[1:]))
-                  or (n.op == "effect" and n.attr("name") == "tangent frame")]
+                  or (n.op == "effect" and n.attr("name") in DERIVATIVE_EFFECTS)]
         askers = askers or [graph.nodes[u] for u in graph.users()[seeds[0].id] if u in live][:1]
         name = f"derivatives (seeds {', '.join(sorted({s.attr('name') for s in seeds}))})"
         for n in askers:
