@@ -19,7 +19,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 BOOTSTRAP = ROOT / "tools" / "bootstrap.sh"
 # libgl1: glcontext loads libGL.so.1 next to libEGL.so.1, and libegl1 does not bring it.
-GL_PACKAGES = ["libegl1", "libegl-mesa0", "libgl1", "libgl1-mesa-dri", "glslang-tools"]
+# neovim: tests/test_neovim.py runs the editor page's Neovim set-up.
+GL_PACKAGES = ["libegl1", "libegl-mesa0", "libgl1", "libgl1-mesa-dri", "glslang-tools", "neovim"]
 
 
 def _source_tree(dest: Path) -> Path:

@@ -300,7 +300,7 @@ vector, a three-way tie, gives +Z at its centre: (½, ½, 4).""",
 def _reflection(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
     v, n = args
     m = b.op("normalize", (n,), VEC3)
-    return b.sub(b.mul(b.mul(_k(b, 2.0), b.dot(m, v)), m), v)
+    return b.op("sub", (b.mul(b.mul(_k(b, 2.0), b.dot(m, v)), m), v), VEC3)  # a vec3 whatever v's type
 
 
 composite("reflection", "reflection(v: vec3, n: vec3) -> vec3",
