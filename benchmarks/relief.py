@@ -32,12 +32,11 @@ BEGIN, END = "<!-- benchmarks/relief.py: begin -->", "<!-- benchmarks/relief.py:
 
 HEIGHT = """
 let c = uv * (1, 2)
-let t = (fract(c.x) * 64, (1 - fract(c.y)) * 64)
-let row = floor(t.y / 8)
-let fx = fract((t.x + 8 * mod(row, 2)) / 16) * 16
-let fy = fract(t.y / 8) * 8
-let edge = min(min(fx, 15 - fx), min(fy, 7 - fy))
-let height = smoothstep(-0.5, 0.75, edge) + 0.15 * perlin(position * 40)
+let t = (c.x * 64, (1 - c.y) * 64)
+let course = sin(3.14159265 * (t.y + 0.5) / 8)
+let odd = course < 0
+let joint = if odd then cos(3.14159265 * (t.x + 0.5) / 16) else sin(3.14159265 * (t.x + 0.5) / 16)
+let height = smoothstep(0.05, 0.3, min(abs(course), abs(joint))) + 0.15 * perlin(position * 40)
 """
 VARIANTS = {
     "flat": "",
