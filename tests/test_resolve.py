@@ -92,8 +92,8 @@ def test_declared_types_are_kept():
 
 
 def test_fn_is_inlined_at_each_call():
-    src = ("fn bump(x: float, amount: float = 0.5) -> float { let y = x * amount return y + 1 }\n"
-           "output a: float = bump(uv.x)\noutput b: float = bump(uv.y, amount: 2) + bump(0)\n")
+    src = ("fn lift(x: float, amount: float = 0.5) -> float { let y = x * amount return y + 1 }\n"
+           "output a: float = lift(uv.x)\noutput b: float = lift(uv.y, amount: 2) + lift(0)\n")
     g = graph(src)
     assert sum(n.op == "param" for n in g.nodes) == 0  # the fn check's placeholder params are gone
     assert [n.op for n in g.nodes].count("add") == 4  # three calls, one '+' between two of them
