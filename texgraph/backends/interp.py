@@ -14,8 +14,10 @@ import numpy as np
 
 from ..inputs import BAKE_ALIASES, BAKE_CONSTANTS
 from ..ir import Graph
+from ..ops.composite import Expander
 from ..ops.evaluate import Eval, cast, eval_node
-from ..passes.domains import ALL, Domain, plan
+from ..ops.registry import get
+from ..passes.domains import ALL, plan
 from ..types import PRECISIONS
 
 DEFAULT_TILE = 128 * 128
@@ -68,38 +70,82 @@ def tiles(width: int, height: int, tile_pixels: int) -> Iterator[tuple[int, int,
 
 
 class _Masks:
-    """Per tile: which pixels each domain of the plan (texgraph/passes/domains.py) holds, from the
-    hit-object index, and moving a value
-    between a domain and a smaller or larger one.  A value of a domain holds its pixels only, in
-    order (a compact array); ``ALL`` holds every pixel of the tile."""
+    """Per tile: which pixels each domain of the plan (texgraph/passes/domains.py) holds, and moving
+    a value between a domain and a smaller or larger one.  A domain here is a pair (objects,
+    conditions): the pixels whose hit object (from the index) is one of ``objects`` (``ALL``: any)
+    and where every condition node holds.  A value of a domain holds its pixels only, in order (a
+    compact array); the domain (``ALL``, no conditions) holds every pixel of the tile."""
 
     def __init__(self, pixels: int):
         self.pixels = pixels
         self.index: np.ndarray | None = None
-        self._masks: dict[frozenset, np.ndarray] = {}
+        self.holds: dict[int, np.ndarray] = {}  # a condition node's value on every pixel (False where unknown)
+        self._masks: dict[tuple, np.ndarray] = {}
 
-    def mask(self, dom: Domain) -> np.ndarray:
+    def condition(self, nid: int, value: np.ndarray, dom: tuple) -> None:
+        """Record condition ``nid``'s value, computed on domain ``dom``, for the masks."""
+        full = np.zeros(self.pixels, dtype=bool)
+        full[self.mask(dom)] = np.broadcast_to(np.asarray(value, dtype=bool), (int(self.count(dom)),))
+        self.holds[nid] = full
+
+    def mask(self, dom: tuple) -> np.ndarray:
         if dom not in self._masks:
-            self._masks[dom] = np.ones(self.pixels, dtype=bool) if dom is ALL else \
-                np.isin(self.index, np.array(sorted(dom), dtype=self.index.dtype))
+            objects, conds = dom
+            m = np.ones(self.pixels, dtype=bool) if objects is ALL else \
+                np.isin(self.index, np.array(sorted(objects), dtype=self.index.dtype))
+            for c in sorted(conds):
+                m = m & self.holds[c]
+            self._masks[dom] = m
         return self._masks[dom]
 
-    def narrow(self, value: np.ndarray, have: Domain, want: Domain) -> np.ndarray:
+    def count(self, dom: tuple) -> int:
+        return self.pixels if dom == EVERYWHERE else int(self.mask(dom).sum())
+
+    def narrow(self, value: np.ndarray, have: tuple, want: tuple) -> np.ndarray:
         """A value of domain ``have`` restricted to ``want`` (a subset of it)."""
         if have == want:
             return value
-        if have is ALL:
+        if have == EVERYWHERE:
             return np.asarray(value)[self.mask(want)]
         return np.asarray(value)[self.mask(want)[self.mask(have)]]
 
-    def widen(self, value: np.ndarray, have: Domain, want: Domain, uniform: bool) -> np.ndarray:
-        """A value of domain ``have`` in the larger domain ``want``, zero where it was not needed."""
-        if uniform or have == want:
-            return value
+    def widen(self, value: np.ndarray, have: tuple, within: tuple, want: tuple, uniform: bool) -> np.ndarray:
+        """A value known on ``within`` (a subset of ``have``, the domain it was computed on, and of
+        ``want``) in the larger domain ``want``, zero on want's other pixels."""
         value = np.asarray(value)
-        out = np.zeros((int(self.mask(want).sum()),) + value.shape[1:], dtype=value.dtype)
-        out[self.mask(have)[self.mask(want)]] = value
+        part = np.broadcast_to(value, (self.count(within),) + value.shape) if uniform else \
+            self.narrow(value, have, within)
+        if within == want:
+            return part
+        out = np.zeros((self.count(want),) + part.shape[1:], dtype=part.dtype)
+        out[self.mask(within)[self.mask(want)]] = part
         return out
+
+
+EVERYWHERE = (ALL, frozenset())
+
+
+def expand_native(graph: Graph) -> Graph:
+    """``graph`` with each composite kept whole for its native GLSL (fbm's loop) replaced by its
+    expansion: the same operations the interpreter evaluates for it node by node
+    (:func:`texgraph.ops.evaluate.evaluate_composite`), but now in the plan, so that a value the
+    expansion needs only on some pixels (``only``) is computed on those pixels alone."""
+    if not any(get(n.op).is_composite for n in graph.nodes):
+        return graph
+    out = graph.rebuild([], {n: n for n in graph.outputs.values()})
+    b = Expander(out)
+    remap: dict[int, int] = {}
+    for n in graph.nodes:
+        b.span = n.span
+        remap[n.id] = b.op(n.op, [remap[a] for a in n.args], n.type, **dict(n.attrs))
+    out.outputs = {k: remap[v] for k, v in graph.outputs.items()}
+    return out
+
+
+def _meet(a: tuple, b: tuple) -> tuple:
+    """The pixels of both domains."""
+    objects = b[0] if a[0] is ALL else a[0] if b[0] is ALL else a[0] & b[0]
+    return objects, a[1] | b[1]
 
 
 def evaluate(graph: Graph, width: int, height: int, *, outputs: list[str] | None = None,
@@ -109,10 +155,15 @@ def evaluate(graph: Graph, width: int, height: int, *, outputs: list[str] | None
     """Render the named outputs (all by default) into ``(height, width, channels)`` arrays; row 0 is
     the top of the image.  ``extra``: renderer inputs, see :func:`bake_inputs`."""
     dtype = PRECISIONS[precision]
+    graph = expand_native(graph)
     names = list(outputs or graph.outputs)
     roots = [graph.outputs[n] for n in names]
     p = plan(graph, roots)
-    order, last_use, index, need = p.order, p.last_use, p.key, p.domain
+    order, last_use, index, need, when = p.order, p.last_use, p.key, p.domain, p.when
+    conds = p.conditions
+
+    def domain_of(nid: int) -> tuple:
+        return need.get(nid, ALL), when.get(nid, frozenset())
     keep = set(roots)
     results = {n: np.zeros((height, width, graph.nodes[graph.outputs[n]].type.width), dtype=dtype) for n in names}
     ev = Eval(dtype, params=param_values(graph, params, dtype))
@@ -133,19 +184,34 @@ def evaluate(graph: Graph, width: int, height: int, *, outputs: list[str] | None
             masks = _Masks(w * h)
             for pos, n in enumerate(order):
                 if not is_uniform[n.id]:
-                    dom = need.get(n.id, ALL)
+                    dom = domain_of(n.id)
                     if n.id == index:
                         values[n.id] = eval_node(ev, graph, n, [values[a] for a in n.args])
                         masks.index = np.asarray(values[n.id])
-                    elif dom is ALL and not p.widens(n):
+                    elif dom == EVERYWHERE and not (n.op == "region" and index is not None) and not \
+                            (n.op == "only" and n.args[1] in conds):
                         values[n.id] = eval_node(ev, graph, n, [values[a] for a in n.args])
-                    elif p.widens(n):  # x on its objects' pixels, widened to the region's own
-                        x_dom = need.get(n.args[0], ALL)
-                        values[n.id] = masks.widen(values[n.args[0]], x_dom, dom, is_uniform[n.args[0]])
+                    elif n.op == "region" and index is not None:  # x on its objects' pixels, widened
+                        x = n.args[0]
+                        if is_uniform[x]:
+                            values[n.id] = values[x]
+                        else:
+                            objects = frozenset(n.attr("objects"))
+                            within = (objects if dom[0] is ALL else dom[0] & objects, dom[1])
+                            x_dom = domain_of(x)
+                            values[n.id] = masks.widen(values[x], x_dom, _meet(within, x_dom), dom, False)
+                    elif n.op == "only" and n.args[1] in conds:  # x where the condition holds, else 0
+                        x, c = n.args
+                        within = (dom[0], dom[1] | {c})
+                        values[n.id] = masks.widen(values[x], domain_of(x), within, dom, is_uniform[x])
                     else:
-                        args = [values[a] if is_uniform[a] else masks.narrow(values[a], need.get(a, ALL), dom)
+                        args = [values[a] if is_uniform[a] else masks.narrow(values[a], domain_of(a), dom)
                                 for a in n.args]
                         values[n.id] = eval_node(ev, graph, n, args)
+                    if n.id in conds:
+                        masks.condition(n.id, values[n.id], dom)
+                elif n.id in conds:
+                    masks.condition(n.id, values[n.id], EVERYWHERE)
                 for a in dict.fromkeys(n.args):  # once each: `q * q` uses one value twice
                     if last_use.get(a) == pos and a not in keep and not is_uniform[a]:
                         del values[a]

@@ -88,6 +88,29 @@ float tg_fbm_$F(vec3 p, int octaves, float lacunarity, float gain) {
     }
     return sum;
 }
+//! helper octaves over perlin value_noise
+// fbm and turbulence with filter: box, the expansion's operations in order: octave i is faded by
+// a = clamp(2 - f w / 0.5, 0, 1) to its mean (0 signed, `mean` for |noise|); its noise is computed
+// only where a > 0, and a signed sum ends at the first octave faded out (with lacunarity >= 1 every
+// later one is faded out too, and adds amp * (0 * 0)).
+float tg_octaves_$F(vec3 p, int octaves, float w, float f, float amp, float lacunarity, float gain,
+                    bool absolute, float mean) {
+    float sum = 0.0;
+    for (int i = 0; i < octaves; ++i) {
+        float a = min(max(2.0 - f * w * 2.0, 0.0), 1.0);
+        if (a <= 0.0 && !absolute && lacunarity >= 1.0) break;
+        float n = 0.0;
+        if (a > 0.0) {
+            n = tg_$F(f * p);
+            if (absolute) n = abs(n);
+        }
+        float term = a * n;
+        if (absolute) term = term + (1.0 - a) * mean;
+        sum += amp * term;
+        f *= lacunarity; amp *= gain;
+    }
+    return sum;
+}
 //! helper perlin_gradient needs perlin
 // grad(h, d) is dot(g, d) for a direction g of two signed unit axes: the corner's gradient.
 vec3 tg_perlin_gdir(int h) {

@@ -25,7 +25,7 @@ class Expander(NodeBuilder):
 
     def op(self, op_name: str, args: tuple[int, ...] | list[int], type: Type, **attrs: Any) -> int:
         definition = get(op_name)
-        if definition.build is None or (self.keep_native and definition.glsl is not None):
+        if definition.build is None or (self.keep_native and definition.keeps_native(attrs)):
             return super().op(op_name, args, type, **attrs)
         node = Node(-1, op_name, tuple(args), tuple(sorted(attrs.items())), type, self.span)
         result = definition.build(self, node, tuple(args))

@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..ir import Node, NodeBuilder
-from ..types import FLOAT, VEC3
+from ..types import BOOL, FLOAT, VEC3
 from .registry import PIECEWISE_CONSTANT, composite, not_differentiable, op
 
 F = "noise"
@@ -304,6 +304,118 @@ op("value_noise_gradient", "value_noise_gradient(p: vec3) -> vec3",
    derivative=not_differentiable(_SECOND))
 
 
+# ---------------------------------------------------------------- octaves a pixel can show
+# An octave of frequency f sampled with a footprint w (in p's units) spans t = f·w lattice cells per
+# pixel.  It is kept whole while t ≤ FADE_START, faded linearly to its mean until t = 2·FADE_START
+# (one octave further: the next octave's t is twice this one's, so the fade spans about one
+# octave and leaves no band), and replaced by its mean beyond.  The noise's main frequency is
+# about one cycle per lattice cell, so t = ½ is its Nyquist limit.
+FADE_START = 0.5
+FADE_SLOPE = 1.0 / FADE_START  # a = clamp(2 − t·FADE_SLOPE, 0, 1)
+# Means over many cells, measured in float64 (3.2M points each, standard error 1e-4): the value a
+# faded octave is replaced by.  Signed noise has mean 0 (Perlin's by the symmetry of its
+# gradients, value noise's by the symmetry of its lattice values about 0).
+ABS_MEAN = {"perlin": 0.2204, "value": 0.3030}
+# A footprint that is NaN, infinite or above this counts as this: every octave fades to its mean.
+HUGE_FOOTPRINT = 1e30
+
+
+def footprint(b: NodeBuilder, p: int) -> int:
+    """The scalar footprint of a point p: the largest component of ``filterwidth(p)`` (the extent of
+    the pixel's box along each axis), each component NaN or above :data:`HUGE_FOOTPRINT` taken as
+    that (before the max, which GLSL leaves undefined for NaN)."""
+    t = b.type(p)
+    fw = b.op("filterwidth", (p,), t)
+    huge = b.const(HUGE_FOOTPRINT)
+    out = None
+    for i in range(t.width):
+        c = fw if t.width == 1 else b.swizzle(fw, i)
+        c = b.op("select", (b.op("lt", (c, huge), BOOL), c, huge), FLOAT)
+        out = c if out is None else b.op("max", (out, c), FLOAT)
+    return out
+
+
+def faded_octaves(b: NodeBuilder, p: int, width: int, frequency: int, amplitude: int, lacunarity: int,
+                  gain: int, octaves: int, kind: str, basis: str) -> int:
+    """The hidden ``noise_octaves`` node (kept whole for its GLSL loop, expanded by the interpreter)."""
+    return b.op("noise_octaves", (p, width, frequency, amplitude, lacunarity, gain), FLOAT, octaves=octaves,
+                kind=kind, basis=basis)
+
+
+def _noise_octaves(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    """Σ amplitude·(a·n + (1 − a)·mean) over the octaves, n = noise(frequency·p) (|noise| for
+    ``kind: abs``) and a = clamp(2 − frequency·width·FADE_SLOPE, 0, 1); n is needed only where
+    a > 0 (``only``), which is what lets the interpreter skip it (docs/antialiasing.md)."""
+    p, width, frequency, amplitude, lacunarity, gain = args
+    absolute = node.attr("kind") == "abs"
+    mean = b.const(ABS_MEAN[node.attr("basis")]) if absolute else None
+    total = None
+    for _ in range(node.attr("octaves")):
+        t = b.mul(b.mul(frequency, width), b.const(FADE_SLOPE))
+        a = b.op("min", (b.op("max", (b.sub(b.const(2.0), t), b.const(0.0)), FLOAT), b.const(1.0)), FLOAT)
+        n = b.op(BASIS_OPS[node.attr("basis")], (b.mul(frequency, p),), FLOAT)
+        if absolute:
+            n = b.op("abs", (n,), FLOAT)
+        term = b.mul(a, b.op("only", (n, b.op("gt", (a, b.const(0.0)), BOOL)), FLOAT))
+        if absolute:
+            term = b.add(term, b.mul(b.sub(b.const(1.0), a), mean))
+        total = b.add(total, b.mul(amplitude, term))
+        frequency, amplitude = b.mul(frequency, lacunarity), b.mul(amplitude, gain)
+    return total
+
+
+def _noise_octaves_glsl(g, node, args):
+    """The native lowering: one loop (``glsl/noise.glsl``) that ends at the first octave faded out
+    when every later one is too (a signed sum, lacunarity ≥ 1), and skips the noise of a faded one."""
+    basis = node.attr("basis")
+    fn = g.helper(f"octaves_{BASIS_OPS[basis]}", user="noise_octaves")
+    absolute = node.attr("kind") == "abs"
+    mean = repr(ABS_MEAN[basis]) if absolute else "0.0"
+    return (f"{fn}({args['p']}, {node.attr('octaves')}, {args['width']}, {args['frequency']}, "
+            f"{args['amplitude']}, {args['lacunarity']}, {args['gain']}, {'true' if absolute else 'false'}, {mean})")
+
+
+composite("noise_octaves",
+          "noise_octaves(p: P, width: float, frequency: float, amplitude: float, lacunarity: float, gain: float, "
+          "octaves: const int = 6, kind: enum(signed|abs) = signed, basis: enum(perlin|value) = perlin) -> float",
+          """The octave sum of `fbm` and `turbulence` with `filter: box`, for a footprint of your own:
+`Σ amplitudeᵢ·(aᵢ·nᵢ + (1 − aᵢ)·m)` with `nᵢ = noise(frequencyᵢ·p)` (`|noise|` for `kind: abs`,
+whose mean m is 0.2204 for Perlin's and 0.3030 for value noise; 0 for signed), frequency and
+amplitude scaled by `lacunarity` and `gain` per octave, and the fade
+`aᵢ = clamp(2 − 2·frequencyᵢ·width, 0, 1)`: an octave is whole while it spans at most half a lattice
+cell per pixel (`width` is p's footprint, as `max(filterwidth(p))`), its mean from one cell on.
+
+`fbm(p, filter: box)` is `noise_octaves(p, w, 1, 1, lacunarity, gain)` with w the largest
+component of `filterwidth(p)`; `turbulence(p, filter: box)` starts at `frequency` with amplitude
+1/frequency. The GLSL loop ends at the first faded-out octave of a signed sum, and the interpreter
+computes each octave's noise only where its weight is above 0 (docs/antialiasing.md). `width: 0`
+gives the point-sampled sum's value exactly.""",
+          build=_noise_octaves, glsl=_noise_octaves_glsl, family=F, accuracy="noise",
+          check_attrs=check_octaves)
+
+
+def _only_d(d, node, dargs):
+    return None if dargs[0] is None else d.op("only", (dargs[0], node.args[1]), FLOAT)
+
+
+op("only", "only(x: float, when: bool) -> float",
+   """`x` where `when` holds, else 0: `if when then x else 0`, with the promise that x is needed
+nowhere else.
+
+The interpreter's evaluation plan (texgraph/passes/domains.py) computes x, and everything only x
+needs, on the pixels where `when` holds alone, so work that most pixels skip costs them nothing:
+this is how `fbm` and `turbulence` with `filter: box` skip the octaves a pixel cannot show
+(docs/antialiasing.md). In GLSL it is the choice `when ? x : 0.0`.""",
+   numpy=lambda ev, x, when: np.where(when, x, 0), glsl="({when} ? {x} : 0.0)", family=F, accuracy="exact",
+   derivative_doc=("`only(x, when)`", "`only(dx, when)`", "where `when` changes: a jump of the value only"),
+   derivative=_only_d)
+
+
+def _point(attrs: dict) -> bool:
+    """The point-sampled call keeps the plain loop; ``filter: box`` expands to the faded octaves."""
+    return attrs.get("filter", "point") == "point"
+
+
 def _octaves(b: NodeBuilder, p: int, frequency: int, amplitude: int, octaves: int, absolute: bool,
              basis: str, lacunarity: int, gain: int) -> int:
     """The octave sum Σ amplitude·noise(frequency·p), each octave's frequency and amplitude scaled
@@ -321,6 +433,9 @@ def _octaves(b: NodeBuilder, p: int, frequency: int, amplitude: int, octaves: in
 def _turbulence(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
     """Frequency f, amplitude 1/f (0 for f = 0, texgraph's x / 0), doubling and halving."""
     p, frequency = args
+    if node.attr("filter") == "box":
+        return faded_octaves(b, p, footprint(b, p), frequency, b.div(b.const(1.0), frequency), b.const(2.0),
+                             b.const(0.5), node.attr("octaves"), node.attr("kind"), node.attr("basis"))
     return _octaves(b, p, frequency, b.div(b.const(1.0), frequency), node.attr("octaves"),
                     node.attr("kind") == "abs", node.attr("basis"), b.const(2.0), b.const(0.5))
 
@@ -334,7 +449,8 @@ def _turbulence_glsl(g, node, args):
 
 composite("turbulence",
           "turbulence(p: P, octaves: const int = 4, kind: enum(signed|abs) = signed, "
-          "basis: enum(perlin|value) = perlin, frequency: float = 1.0) -> float",
+          "basis: enum(perlin|value) = perlin, frequency: float = 1.0, "
+          "filter: enum(point|box) = point) -> float",
           f"""Perlin's 1/f sum (Perlin 1985) of noise over `octaves` doublings of frequency.
 
 `turb(p) = Σ_{{i<octaves}} noise(2ⁱf·p) / (2ⁱf)` with f = `frequency` and noise = `basis`; `kind: abs`
@@ -346,11 +462,15 @@ on a crease, where the noise is 0).
 Accuracy: with f = 1 the octaves' points scale exactly, so at a float32 point the sum is within
 2·E + 2·2⁻²⁴ per octave of float64, E the basis's bound (550·2⁻²⁴ Perlin, 52·2⁻²⁴ value); a point
 computed in float32 adds `octaves` times the basis's Lipschitz constant times its error.""",
-          build=_turbulence, glsl=_turbulence_glsl, family=F, accuracy="noise", check_attrs=check_octaves)
+          build=_turbulence, glsl=_turbulence_glsl, family=F, accuracy="noise", check_attrs=check_octaves,
+          native=_point)
 
 
 def _fbm(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
     p, lacunarity, gain = args
+    if node.attr("filter") == "box":
+        return faded_octaves(b, p, footprint(b, p), b.const(1.0), b.const(1.0), lacunarity, gain,
+                             node.attr("octaves"), "signed", node.attr("basis"))
     return _octaves(b, p, b.const(1.0), b.const(1.0), node.attr("octaves"), False, node.attr("basis"),
                     lacunarity, gain)
 
@@ -363,7 +483,7 @@ def _fbm_glsl(g, node, args):
 
 composite("fbm",
           "fbm(p: P, octaves: const int = 6, lacunarity: float = 2.0, gain: float = 0.5, "
-          "basis: enum(perlin|value) = perlin) -> float",
+          "basis: enum(perlin|value) = perlin, filter: enum(point|box) = point) -> float",
           f"""Fractional Brownian motion: `Σ_{{i<octaves}} gainⁱ · noise(lacunarityⁱ · p)`.
 
 noise = `basis`. With the defaults each octave doubles the frequency and halves the amplitude.
@@ -373,4 +493,5 @@ Accuracy: with a power-of-two lacunarity the octaves' points scale exactly, so a
 the sum is within Σ gainⁱ·E + 2·2⁻²⁴ per octave of float64, E the basis's bound (550·2⁻²⁴ Perlin,
 52·2⁻²⁴ value); a point computed in float32 adds Σ (gain·lacunarity)ⁱ times the basis's Lipschitz
 constant times its error.""",
-          build=_fbm, glsl=_fbm_glsl, family=F, accuracy="noise", check_attrs=check_octaves)
+          build=_fbm, glsl=_fbm_glsl, family=F, accuracy="noise", check_attrs=check_octaves,
+          native=_point)

@@ -134,6 +134,9 @@ class OpDef:
     # The effect class that ``compile --explain`` reports for a node of this op ("projection"),
     # kept through expansion as an ``effect`` marker around the composite's result.
     effect: str | None = None
+    # For a composite with a native GLSL lowering: which calls keep it (given the call's const and
+    # enum attributes); the others are expanded like any composite.  None: every call.
+    native: Callable[[dict[str, Any]], bool] | None = None
     params: list[OpParam] = field(default_factory=list)
     result: str = ""
 
@@ -143,6 +146,10 @@ class OpDef:
     @property
     def is_composite(self) -> bool:
         return self.build is not None
+
+    def keeps_native(self, attrs: dict[str, Any]) -> bool:
+        """Whether a call with ``attrs`` stays one node for the native GLSL lowering."""
+        return self.glsl is not None and (self.native is None or self.native(attrs))
 
     @property
     def value_params(self) -> list[OpParam]:

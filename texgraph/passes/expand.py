@@ -22,7 +22,7 @@ from ..ops.registry import get
 
 def run(graph: Graph) -> Graph:
     """``graph`` with every composite node replaced by primitives (unchanged if it has none)."""
-    if not any(get(n.op).build is not None and get(n.op).glsl is None for n in graph.nodes):
+    if not any(get(n.op).build is not None and not get(n.op).keeps_native(n.attr_dict) for n in graph.nodes):
         return graph
     out = graph.rebuild([], {n: n for n in graph.outputs.values()})
     b = Expander(out, keep_native=True)
