@@ -118,14 +118,6 @@ def normalize_error(s: Site):
     return (14 + n / 2) * EPS * np.abs(s.out), None
 
 
-def decode_normal_error(s: Site):
-    # n = 2·rgb − 1 (½ulp of n per side), then as normalize: |n| by a dot product, a square root
-    # (4.5 ulp in GLSL, ½ in numpy) and a division (2.5 | ½ ulp): every step relative to each
-    # component of the result, (15 + n/2) ulp in all, both sides.
-    n = s.arg_types[0].width
-    return (15 + n / 2) * EPS * np.abs(s.out), None
-
-
 def sin_cos_gl(x: np.ndarray) -> np.ndarray:
     """GLSL sin/cos error: Vulkan's 2⁻¹¹ inside [-π, π]; outside, the spec says nothing, and we
     assume one ulp of x for the argument reduction (x·(1/2π) and its fraction, as GPUs do)."""
