@@ -115,6 +115,20 @@ def test_check_and_compile_read_standard_input(tmp_path, monkeypatch):
     assert "checked" not in r.stderr  # the summary is for success
 
 
+def test_a_library_of_fns_checks_clean_and_renders_nothing_with_a_warning(tmp_path):
+    lib = Path(__file__).resolve().parents[1] / "examples" / "lib" / "shapes.tg"
+    r = run("check", lib)
+    assert r.exit_code == 0 and r.stderr == "checked 1 file: no errors, 0 warnings\n"
+    warning = f"{lib}:1:1: warning: nothing to render: the file declares no output"
+    for args in (["compile", lib], ["render", lib, "--out-dir", tmp_path, "--size", "8"]):
+        r = run(*args)
+        assert r.exit_code == 0 and r.stderr.startswith(warning), (args[0], r.stderr)
+    assert list(tmp_path.iterdir()) == []
+    empty = tmp_path / "empty.tg"
+    empty.write_text("// nothing here\n")
+    assert run("check", empty).exit_code == 1  # a file that declares nothing at all is still a mistake
+
+
 def test_check_bad_file_text(bad_file):
     r = run("check", bad_file)
     assert r.exit_code == 1

@@ -14,7 +14,7 @@ from . import __version__, manifest, opsdoc, watch
 from .backends.registry import BACKENDS, DEFAULT as DEFAULT_BACKEND, help_text as backend_help
 from .backends.glsl import TARGETS, generate
 from .commandline import (EXIT_OK, EXIT_USER, StdoutFailed, abandon_stdout, diagnosing, emit, finish_stdout,
-                          parse_size, progress_bar, report, set_option, size_option)
+                          nothing_to_render, parse_size, progress_bar, report, set_option, size_option)
 from .diagnostics import CompileError, Diagnostic, escape, render_json
 from .fmt import expand, format_bytes, format_file, read_stdin
 from .io import color, images
@@ -172,7 +172,7 @@ def compile_command(file: str, target: str, out: str | None, standalone: bool, r
                                       hint="give -o PATH or --reflect PATH a file"))
     compiled = _compile(file, list(outputs) or None, keep_stages=dump_ir, derivatives=derivatives)
     _check_outputs([p for p in (out, reflect) if p], input_files(compiled.graph, None if file == "-" else file))
-    report(compiled.graph.warnings)
+    report(compiled.graph.warnings + nothing_to_render(compiled.graph, STDIN_NAME if file == "-" else file))
     for stage, text in compiled.stages:
         click.echo(f"---- IR after {stage} ----\n{text}", err=True)
     program = generate(compiled.graph, target, standalone=standalone)
@@ -314,7 +314,7 @@ def render(files: tuple[str, ...], out: str | None, out_dir: str | None, ext: st
     for f in files:
         try:
             graphs.append((f, compile_file(f, list(outputs) or None, derivatives=derivatives).graph))
-            report(graphs[-1][1].warnings)
+            report(graphs[-1][1].warnings + nothing_to_render(graphs[-1][1], f))
         except CompileError as e:
             report(_placed(e.diagnostics, f))
             failed = True

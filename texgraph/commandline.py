@@ -14,7 +14,8 @@ from typing import Any, Callable, Iterable, Iterator
 import click
 
 from .backends.gl import MAX_SIZE, GLUnavailable
-from .diagnostics import CompileError, Diagnostic, render
+from .diagnostics import CompileError, Diagnostic, Span, render
+from .ir import Graph
 
 EXIT_OK = 0
 EXIT_USER = 1  # a user mistake: diagnostics on stderr
@@ -141,3 +142,12 @@ def progress_bar(label: str, force: bool = False) -> Iterator[Callable[[int, int
     finally:
         if state.get("bar") is not None:
             state["bar"].__exit__(None, None, None)
+
+
+def nothing_to_render(graph: Graph, file: str) -> list[Diagnostic]:
+    """The warning of the commands that render or compile a file with no output and no scene (a
+    library of fns, which checks clean), else nothing."""
+    if graph.outputs or graph.scene is not None:
+        return []
+    return [Diagnostic("nothing to render: the file declares no output (a library of fns, for other files to "
+                       "import)", Span.point(file), severity="warning")]

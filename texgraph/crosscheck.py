@@ -31,7 +31,8 @@ import numpy as np
 from .backends import interp
 from .backends.registry import BACKENDS
 from .backends.gl import GLUnavailable
-from .commandline import EXIT_OK, diagnosing, emit, parse_size, progress_bar, set_option, size_option
+from .commandline import (EXIT_OK, diagnosing, emit, nothing_to_render, parse_size, progress_bar,
+                          report as report_diagnostics, set_option, size_option)
 from .diagnostics import CompileError, Diagnostic
 from .io import images
 from .ir import Graph, Node
@@ -520,6 +521,7 @@ def _crosscheck_file(file: str, size: str, as_json: bool, heatmap_path: str | No
     w, h = parse_size(size)
     assignments = parse_assignments(sets)
     graph = compile_file(file).graph
+    report_diagnostics(graph.warnings + nothing_to_render(graph, file))
     values = overrides(graph, assignments)
     if heatmap_path:
         images.check_depth(heatmap_path, None, False)  # an unsupported format is reported before rendering

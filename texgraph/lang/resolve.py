@@ -108,7 +108,10 @@ class Resolver:
             except CompileError as e:
                 self.diags.extend(e.diagnostics)
         outputs = [d for d in module.decls if isinstance(d, ast.Output)]
-        if not outputs and not scene_decls and not any(d.severity == "error" for d in self.diags):
+        # A file of fns alone is a library for others to import: it checks clean, and the
+        # commands that render or compile it say there is nothing to do.
+        library = any(isinstance(d, ast.Fn) for d in module.decls)
+        if not outputs and not scene_decls and not library and not any(d.severity == "error" for d in self.diags):
             self.diags.append(Diagnostic("the file declares no output", Span.point(module.path),
                                          hint="add one, e.g. 'output albedo: color = #808080'"))
         for o in outputs:
