@@ -394,13 +394,14 @@ count as +): the three uv's that `triplanar_weights` blends. One unit of p is on
 
 
 # ================================================================ seams
-def _tarini(ev, u, w0, w1):
-    shifted = u + 0.5
-    return np.where(w0 <= w1, u - np.floor(u), shifted - np.floor(shifted) - 0.5)
+def _tarini(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    u, w0, w1 = args
+    shifted = b.sub(b.op("fract", (b.add(u, _k(b, 0.5)),), FLOAT), _k(b, 0.5))
+    return b.op("select", (b.op("le", (w0, w1), BOOL), b.op("fract", (u,), FLOAT), shifted), FLOAT)
 
 
-op("tarini", "tarini(u: float, w0: float, w1: float) -> float",
-   """Tarini's seam fix: `fract(u)` where `w0 ≤ w1`, else `fract(u + ½) − ½`, per pixel.
+composite("tarini", "tarini(u: float, w0: float, w1: float) -> float",
+          """Tarini's seam fix: `fract(u)` where `w0 ≤ w1`, else `fract(u + ½) − ½`, per pixel.
 
 The two candidates are the same coordinate modulo 1, so a repeating texture shows the same
 texel; but `fract(u)` jumps by 1 at u ≡ 0 (the seam of `cylindrical`, `spherical` and `latlong`)
@@ -413,9 +414,4 @@ without vertex seams", JGT 2012). On a tie the plain `fract(u)` is taken.
 texgraph's own derivatives (`dx`, `dy`, `filterwidth`) are analytic: they do not see the jump,
 so the footprint of `spherical(p).x` is already small along the seam and needs no fix. This op
 is for footprints measured between pixels. Its derivative is u's.""",
-   numpy=_tarini, glsl="({w0} <= {w1} ? fract({u}) : fract({u} + 0.5) - 0.5)", family=F,
-   derivative_doc=('`tarini(u, w0, w1)`',
-                   '`du` (both candidates are u plus a constant)',
-                   "at the candidates' jumps: `du`"),
-   effect=PROJECTION, accuracy="exact",
-   derivative=lambda d, node, dargs: dargs[0])
+          build=_tarini, family=F, effect=PROJECTION)

@@ -2,9 +2,8 @@
 conversions (docs/scenes.md).  Normal maps and bump mapping are the relief family's (texgraph/ops/relief.py)."""
 from __future__ import annotations
 
-import numpy as np
-
-from .registry import op
+from ..ir import Node, NodeBuilder
+from .registry import composite, op
 
 F = "scene"
 
@@ -18,15 +17,6 @@ op("effect", "effect(x: A) -> A",
    "tangent frame...): what `texgraph compile --explain` reports. Evaluates to `x`.",
    numpy=lambda ev, x, *, name, by=None: x, glsl=lambda g, node, args: args["x"], family=F, hidden=True,
    accuracy="exact", derivative=_effect_d)
-
-
-def _clamped_d(d, node, dargs):
-    """−ds inside (0, 1), zero where the clamp holds."""
-    s = node.args[0]
-    t = d.type(s)
-    half = d.const(0.5, t)
-    away = d.op("abs", (d.sub(s, half),), t)
-    return d.select_lt(away, half, d.neg(dargs[0]), None)
 
 
 def _region_d(d, node, dargs):
@@ -43,12 +33,15 @@ op("region", "region(x: A, index: float) -> A",
    accuracy="exact", derivative=_region_d)
 
 
-op("roughness_from_smoothness", "roughness_from_smoothness(smoothness: T) -> T",
-   """Perceptual roughness from a smoothness (gloss) map: `1 − smoothness`, clamped to [0, 1].
+def _roughness_from_smoothness(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    (s,) = args
+    t = b.type(s)
+    return b.op("clamp", (b.sub(b.const(1.0, t), s), b.const(0.0, t), b.const(1.0, t)), t)
+
+
+composite("roughness_from_smoothness", "roughness_from_smoothness(smoothness: T) -> T",
+          """Perceptual roughness from a smoothness (gloss) map: `1 − smoothness`, clamped to [0, 1].
 
 Materials take roughness (GGX's α is roughness², docs/scenes.md); a map authored as smoothness, as
 Unity's and many scanned materials are, converts with this op.""",
-   numpy=lambda ev, smoothness: np.clip(1 - smoothness, 0, 1),
-   glsl="clamp(1.0 - {smoothness}, 0.0, 1.0)", family=F,
-   derivative_doc=('`roughness_from_smoothness(s)`', '`−ds` inside (0, 1)', 'where the clamp holds: 0'),
-   derivative=lambda d, node, dargs: _clamped_d(d, node, dargs))
+          build=_roughness_from_smoothness, family=F)
