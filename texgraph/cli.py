@@ -184,7 +184,8 @@ def compile_command(file: str, target: str, out: str | None, standalone: bool, r
         click.echo("\n".join(lines), err=True)
     _write_text(out or "-", program.code)
     if reflect:
-        _write_text(reflect, manifest.dumps(manifest.build(compiled.graph, program, standalone)))
+        base = None if reflect == "-" else Path(reflect).parent  # the manifest's paths are relative to it
+        _write_text(reflect, manifest.dumps(manifest.build(compiled.graph, program, standalone, base=base)))
     return EXIT_OK
 
 
@@ -471,6 +472,9 @@ except ModuleNotFoundError as e:
         raise
 else:
     cli.add_command(crosscheck_command, "crosscheck")
+from .bundle import bundle_command  # noqa: E402  (texgraph/bundle.py)
+
+cli.add_command(bundle_command, "bundle")
 
 
 def main() -> None:
