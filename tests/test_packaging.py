@@ -20,7 +20,8 @@ ROOT = Path(__file__).resolve().parents[1]
 BOOTSTRAP = ROOT / "tools" / "bootstrap.sh"
 # libgl1: glcontext loads libGL.so.1 next to libEGL.so.1, and libegl1 does not bring it.
 # neovim: tests/test_neovim.py runs the editor page's Neovim set-up.
-GL_PACKAGES = ["libegl1", "libegl-mesa0", "libgl1", "libgl1-mesa-dri", "glslang-tools", "neovim"]
+# chromium: tests/test_hosts.py and tests/test_preview.py run WebGL2 in it (headless, through Playwright).
+GL_PACKAGES = ["libegl1", "libegl-mesa0", "libgl1", "libgl1-mesa-dri", "glslang-tools", "neovim", "chromium"]
 
 
 def _source_tree(dest: Path) -> Path:
@@ -52,6 +53,7 @@ def test_wheel_holds_grammar_helpers_and_every_package(wheel):
     assert glsl, "texgraph/glsl has no .glsl files"
     for name in glsl:
         assert f"texgraph/glsl/{name}" in names
+    assert "texgraph/schema/manifest-v1.json" in names  # the manifest's schema ships with it
     # pyproject lists packages by hand: a new subpackage that is not listed would be left out.
     for init in (ROOT / "texgraph").rglob("__init__.py"):
         rel = init.relative_to(ROOT).as_posix()

@@ -3,9 +3,9 @@
 #
 #   tools/bootstrap.sh          what `texgraph render` needs (Python >= 3.10 with venv)
 #   tools/bootstrap.sh --test   also the test extras and what the GL tests need: Mesa's EGL and
-#                               llvmpipe, libGL (glcontext loads it beside libEGL) and the GLSL
-#                               validator (glslang-tools); and Neovim, which runs the editor page's
-#                               set-up (tests/test_neovim.py)
+#                               llvmpipe, libGL (glcontext loads it beside libEGL), the GLSL
+#                               validator (glslang-tools), Neovim (tests/test_neovim.py) and
+#                               Chromium (WebGL2 for tests/test_hosts.py and test_preview.py)
 #
 # Missing Debian packages are installed with apt-get when run as root; otherwise the script says
 # what to install and exits 1.  The venv is reused: pip runs only when pyproject.toml, the mode or
@@ -53,13 +53,15 @@ missing_packages() {
   fi
   if [ "$mode" = test ]; then
     local p
-    for p in libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri glslang-tools neovim; do
+    for p in libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri glslang-tools neovim chromium; do
       if command -v dpkg-query >/dev/null 2>&1; then
         dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || need+=("$p")
       elif [ "$p" = glslang-tools ]; then
         command -v glslangValidator >/dev/null 2>&1 || need+=("$p")
       elif [ "$p" = neovim ]; then
         command -v nvim >/dev/null 2>&1 || need+=("$p")
+      elif [ "$p" = chromium ]; then
+        command -v chromium >/dev/null 2>&1 || need+=("$p")
       fi
     done
   fi
