@@ -13,7 +13,9 @@ from texgraph.backends.glsl import generate
 from texgraph.crosscheck import crosscheck
 from texgraph.diagnostics import CompileError
 from texgraph.passes import domains, effects
-from texgraph.pipeline import compile_text
+from texgraph.lang.parse import parse_text
+from texgraph.lang.resolve import resolve
+from texgraph.pipeline import compile_text, optimise
 
 ROOT = Path(__file__).resolve().parents[1]
 SKY = ROOT / "examples" / "textures" / "sky_latlong.exr"
@@ -422,3 +424,26 @@ def test_a_normal_mapped_mesh_takes_its_tangents_from_the_mesh_pass(gl_context):
     cpu = interp.evaluate(graph, w, h, extra=scene_render.mesh_records(graph, w, h, "cpu"))["color"]
     gpu = gl.render(graph, w, h, extra=scene_render.mesh_records(graph, w, h, "gl"))["color"]
     assert (np.abs(cpu - gpu).max(axis=-1) > 1e-3).mean() < 0.01
+
+
+@pytest.mark.parametrize("material, light, gone", [
+    # gloss = 1 − roughness scales the environment reflection: roughness 1 everywhere, none
+    ("surface(albedo: #a0a0a0, metallic: 1, roughness: 1)", "", "environment reflection"),
+    # a light of intensity 0, or a black one, adds nothing
+    ("surface(albedo: #a0a0a0, roughness: 0.5)", "light off = point(position: (1, 2, 1), intensity: 0)\n",
+     "point light off"),
+    ("surface(albedo: #a0a0a0, roughness: 0.5)", "light off = directional(direction: (0, -1, 0), color: #000000)\n",
+     "directional light off"),
+])
+def test_an_effect_scaled_to_nothing_is_not_built(material, light, gone):
+    src = ('texture sky: 2d = "textures/sky_latlong.exr"\ncamera c = perspective(eye: (0, 1, 3))\n'
+           "light l = directional(direction: (-1, -1, -1))\n" + light +
+           f"environment env = latlong(sky)\nmaterial m = {material}\nobject o = sphere(material: m)\n")
+    name = str(ROOT / "examples" / "scene.tg")
+    pruned = compile_text(src, name).graph
+    forced = optimise(resolve(parse_text(src, name)), force_effects=True).graph
+    assert gone not in [e.name for e in effects.analyse(pruned)]
+    assert gone in [e.name for e in effects.analyse(forced)]  # the same scene, every effect built
+    a, b = interp.evaluate(pruned, 24, 16)["color"], interp.evaluate(forced, 24, 16)["color"]
+    assert np.array_equal(a, b)  # what it would add is exactly 0
+

@@ -378,9 +378,14 @@ class _Assembler:
 
     def _is_zero(self, name: str) -> bool:
         """Whether channel ``name`` is the constant 0 on every object."""
+        return self._is_everywhere(name, 0.0)
+
+    def _is_everywhere(self, name: str, value: float) -> bool:
+        """Whether channel ``name`` folds to the constant ``value`` on every object: then an effect
+        that it scales to nothing is not built at all (not computed and multiplied by 0)."""
         for o in self.scene.objects:
             v = constant_value(self.out, self.channel(o.material, name))
-            if v is None or any(x != 0 for x in v):
+            if v is None or any(x != value for x in v):
                 return False
         return True
 
@@ -440,6 +445,8 @@ class _Assembler:
         a2 = b.mul(alpha, alpha)
         total = emission
         for light in scene.lights:
+            if not self.force and not np.any(np.asarray(light.color) * light.intensity):
+                continue  # a black light or one of intensity 0 adds nothing
             b.span = light.span
             radiance = b.c(np.asarray(light.color) * light.intensity, COLOR)
             if light.kind == "directional":
@@ -476,7 +483,8 @@ class _Assembler:
         ambient = self._ambient()
         if ambient is not None and any(ambient):
             total = b.add(total, b.mul(diffuse_w, b.c(ambient, COLOR)))
-        if env is not None and specular_on:
+        # The reflection is scaled by the gloss 1 − roughness: with roughness 1 everywhere, by 0.
+        if env is not None and specular_on and (self.force or not self._is_everywhere("roughness", 1.0)):
             r = b.op("reflection", (view, n), VEC3)
             fr = self._schlick(f0, n_dot_v)
             gloss = b.sub(b.c(1.0), roughness)
