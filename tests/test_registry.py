@@ -24,6 +24,8 @@ SAMPLE = {
 }
 # The texture a 'texture' parameter names (an NPOT RGBA image: every channel varies).
 TEXTURE = Path(__file__).resolve().parents[1] / "examples" / "textures" / "npot_37x23.png"
+# A height map, for the ops that read one (parallax: a colour image there is a diagnostic).
+HEIGHT_TEXTURE = f'"{TEXTURE.parent / "height_16bit.tif"}" (data)'
 # Operators and internal ops are exercised through the syntax that lowers to them.
 INTERNAL_SYNTAX = {
     "add": "uv.x + uv.y", "sub": "uv.x - uv.y", "mul": "uv.x * uv.y", "div": "uv.x / (uv.y - 0.5)",
@@ -115,7 +117,8 @@ def test_public_op_crosscheck(name, gl_context):
     op = public_ops()[name]
     src = f"output o: float = {_reduce(op)}\n"
     if any(p.kind == "texture" for p in op.params):
-        src = f'texture tex: 2d = "{TEXTURE}"\n' + src
+        texture = HEIGHT_TEXTURE if op.family == "relief" else f'"{TEXTURE}"'
+        src = f"texture tex: 2d = {texture}\n" + src
     report = crosscheck(compile_text(src, f"{name}.tg").graph, 24, 24)
     assert report.passed, (src, [o.to_json() for o in report.outputs])
 

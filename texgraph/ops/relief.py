@@ -22,11 +22,13 @@ import math
 
 import numpy as np
 
+from .. import textures
 from ..diagnostics import CompileError, Diagnostic
 from ..ir import Node, NodeBuilder
-from ..types import BOOL, FLOAT, VEC2, VEC3
+from ..textures import glsl as texglsl
+from ..types import BOOL, FLOAT, RGBA, VEC2, VEC3
 from .evaluate import Eval, eval_node
-from .registry import composite, get
+from .registry import PIECEWISE_CONSTANT, composite, get, op
 
 F = "relief"
 BUMP = "bump mapping"  # the effect classes compile --explain reports
@@ -232,3 +234,205 @@ is `normalize((base.xy + detail.xy, base.z·detail.z))`, cheaper and flatter on 
 Both inputs are normalised first (the zero vector counts as flat), and so is the result; a base
 pointing straight down (t.z = 0) gives −u normalised, finite.""",
           build=_blend_normals, family=F, effect=NORMAL_MAP)
+
+
+# ---------------------------------------------------------------- parallax
+# Parallax (docs/relief.md has every formula): the height map h in [0, 1] describes the surface
+# z = scale·h of bump mapping, seen through the polygon at its top, z = scale: at a point of the
+# polygon the surface lies at depth s = 1 − h below it, in units of `scale`.  The view ray that
+# meets the polygon at uv, seen from the tangent-space direction V toward the eye, is at
+# uv + shift·d at depth d, with shift = −scale·V.xy/V.z (uv per unit depth).
+PARALLAX = "parallax"  # the effect classes compile --explain reports
+PARALLAX_LOOP = "parallax loop"
+MAX_PARALLAX_STEPS = 128  # the GLSL loop's constant bound (glsl/relief.glsl), and the steps' limit
+VIEW_Z_MIN = 1.0 / 64  # |V.z| is taken as at least this: a grazing view shifts by at most 64·scale
+AUTO = (0.0, 0.0, 0.0)  # the `view` (and `light`) that means the surface's own
+
+
+def hold(b: NodeBuilder, x: int) -> int:
+    return b.op("hold", (x,), b.type(x))
+
+
+op("hold", "hold(x: T) -> T",
+   """`x`, with a derivative of zero: the value is held across the pixel.
+
+`dx(hold(x))` and `dy(hold(x))` are 0, so nothing that `x` depends on is differentiated. `parallax`
+returns `uv + hold(offset)`: later lookups at the shifted uv take the original uv's footprint
+(as Tatarchuk's `tex2Dgrad` with the original derivatives does), and the march's many height
+lookups are never differentiated.""",
+   numpy=lambda ev, x: x, glsl="{x}", family=F, accuracy="exact",
+   derivative_doc=("`hold(x)`", "0", ""), derivative=PIECEWISE_CONSTANT)
+
+
+def _height_texture(attrs: dict, pname: str = "tex") -> tuple[str, str] | None:
+    """A diagnostic for a texture that cannot be a height map, or None."""
+    ref = attrs[pname]
+    tex = ref.texture
+    if tex.kind != "2d":
+        return pname, f"the height map of parallax is a 2d texture; '{ref.name}' is {tex.kind}"
+    if tex.channels >= 3 and tex.colorspace != "Raw":
+        return pname, (f"'{ref.name}' is a colour image ({tex.channels} channels, {tex.colorspace}); a height map "
+                       f"is data with the height in its first channel (declare it: texture {ref.name}: 2d = "
+                       f"\"...\" (data), from a one-channel image)")
+    return None
+
+
+def _check_steps(attrs: dict) -> tuple[str, str] | None:
+    problem = _height_texture(attrs)
+    if problem:
+        return problem
+    for name in ("min_steps", "max_steps"):
+        if name in attrs and not 1 <= attrs[name] <= MAX_PARALLAX_STEPS:
+            return name, f"'{name}' of parallax is 1 to {MAX_PARALLAX_STEPS}, not {attrs[name]}"
+    if attrs.get("min_steps", 1) > attrs.get("max_steps", MAX_PARALLAX_STEPS):
+        return "min_steps", (f"'min_steps' ({attrs['min_steps']}) is more than 'max_steps' ({attrs['max_steps']}); "
+                             "give min_steps ≤ max_steps (equal for a fixed count)")
+    return None
+
+
+def _sample_height(b: NodeBuilder, node: Node, c: int, ddx: int, ddy: int) -> int:
+    """``clamp(sample(height, c, ddx, ddy).r, 0, 1)``: one explicitly filtered lookup at the
+    original uv's footprint."""
+    texel = b.op("sample", (c, ddx, ddy), RGBA, tex=node.attr("tex"), wrap=node.attr("wrap"),
+                 filter=node.attr("filter"), mip=node.attr("mip"), aniso=1, border=(0.0, 0.0, 0.0, 0.0),
+                 hardware=False)
+    return b.op("clamp", (b.swizzle(texel, 0), b.const(0.0), b.const(1.0)), FLOAT)
+
+
+def _only2(b: NodeBuilder, v: int, when: int) -> int:
+    """``v`` (a vec2) where ``when`` holds, 0 elsewhere, needed nowhere else (``only`` per component)."""
+    return b.op("construct", tuple(b.op("only", (b.swizzle(v, k), when), FLOAT) for k in range(2)), VEC2)
+
+
+def _march(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    """The linear search, step by step, and its result assembled from the last step back:
+    ``r_i = hit_i ? offset_i : r_{i+1}``, with ``r_{i+1}`` needed only where step i did not hit
+    (``only``), so the interpreter evaluates step i + 1, lookup and all, on those pixels alone."""
+    uv, shift, steps, ddx, ddy = args
+    limit = node.attr("max_steps")
+    pom = node.attr("mode") == "pom"
+    zero, one = b.const(0.0), b.const(1.0)
+    n = b.op("clamp", (steps, one, b.const(float(limit))), FLOAT)
+    step = b.div(one, n)
+    found: list[tuple[int, int]] = []
+    f_prev = d_prev = None
+    for i in range(limit + 1):
+        k = b.const(float(i))
+        last = _cmp(b, "ge", k, n)
+        d = _select(b, last, one, b.mul(k, step))  # the last depth is exactly 1
+        h = _sample_height(b, node, b.add(uv, b.mul(shift, d)), ddx, ddy)
+        f = b.sub(d, b.sub(one, h))  # ray depth − surface depth: ≥ 0 at or below the surface
+        hit = b.op("or", (_cmp(b, "ge", f, zero), last), BOOL)
+        at = d
+        if pom and i > 0:  # the secant between the last depth above the surface and this one
+            t = b.div(b.neg(f_prev), b.sub(f, f_prev))
+            at = b.add(d_prev, b.mul(t, b.sub(d, d_prev)))
+        found.append((hit, b.mul(shift, at)))
+        f_prev, d_prev = f, d
+    result = found[-1][1]  # the last step always hits (its depth is 1)
+    for hit, offset in reversed(found[:-1]):
+        result = _select(b, hit, offset, _only2(b, result, b.op("not", (hit,), BOOL)))
+    return result
+
+
+def _march_glsl(g, node, args):
+    """The native lowering: one loop of constant bound (``glsl/relief.glsl``) that returns at the
+    first step at or below the surface, the expansion's operations in its order."""
+    ref = node.attr("tex")
+    tex = ref.texture
+    fn = g.helper("parallax_march", user="parallax_march")
+    channels = tex.channels
+    border = (0.0, 0.0, 0.0, 0.0)[:channels] + (0.0, 0.0, 0.0, 1.0)[channels:]
+    lit = texglsl.literals(textures.Sampler(node.attr("filter"), node.attr("mip"), node.attr("wrap"), 1, border), "2d")
+    return (f"{fn}({g.texture_name(ref.name)}, {tex.level_count}, {args['uv']}, {args['ddx']}, {args['ddy']}, "
+            f"{lit['wrap']}, {lit['filter']}, {lit['mip']}, {lit['border']}, {args['shift']}, {args['steps']}, "
+            f"{node.attr('max_steps')}, {'true' if node.attr('mode') == 'pom' else 'false'})")
+
+
+_SAMPLING = ("wrap: enum(repeat|mirror|clamp|border) = repeat, "
+             "filter: enum(nearest|bilinear|bicubic|sharp|smooth) = bilinear, mip: enum(none|nearest|linear) = linear")
+
+composite("parallax_march",
+          "parallax_march(tex: texture, uv: vec2, shift: vec2, steps: float = 16.0, ddx: vec2 = 0, ddy: vec2 = 0, "
+          f"mode: enum(pom|steep) = pom, max_steps: const int = 32, {_SAMPLING}) -> vec2",
+          """The linear search of `parallax` along a shift of your own: the uv offset where the ray `uv + shift·d` (d the depth, 0 to 1) first meets the height map `tex`.
+
+The ray is tested at depths d_i = i/n, i = 0, 1, …, n (n = `steps` clamped to [1, `max_steps`]; the
+last depth is exactly 1), against the surface depth `1 − clamp(height(uv + shift·d_i).r, 0, 1)`;
+the first d_i at or below the surface ends the search. `mode: steep` returns `shift·d_i` there;
+`mode: pom` (the default) the secant between the two last depths, `shift·d*` with
+`d* = d_{i−1} + t·(d_i − d_{i−1})`, `t = −f_{i−1}/(f_i − f_{i−1})`, `f = d − (1 − h)`. Every lookup
+is filtered explicitly at the footprint `ddx`, `ddy` (by default that of `uv`). The GLSL loop
+(constant bound 128) returns at the first hit; the interpreter evaluates each step only on the
+pixels that have not hit yet (docs/relief.md).""",
+          build=_march, glsl=_march_glsl, family=F, accuracy="arith", check_attrs=_check_steps,
+          effect=None)
+
+
+def _tangent_view(b: NodeBuilder, view: int) -> int:
+    """The unit tangent-space direction toward the eye: the surface's own (the `view` input in
+    the tangent frame) for the default `view`, else `view` normalised ((0, 0, 1) where it is 0)."""
+    if _constant(b, view) == AUTO:
+        v = b.input("view", VEC3)
+        comps = [b.dot(v, b.input(name, VEC3)) for name in ("tangent", "bitangent", "world_normal")]
+        return b.op("construct", tuple(comps), VEC3)
+    return _unit_or(b, view, b.const(UP, VEC3))
+
+
+def _parallax(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    uv, scale, view, ddx, ddy = args
+    _check_finite(b, node, scale, "scale")
+    if _constant(b, scale) == (0.0,):
+        return uv  # no depth: no shift, no lookup, no loop
+    vt = _tangent_view(b, view)
+    xy = b.swizzle(vt, 0, 1)
+    mode = node.attr("mode")
+    if mode == "simple":
+        # Welsh 2004, offset limiting: the shift at the depth read at uv itself, not divided by V.z.
+        h0 = _sample_height(b, node, uv, ddx, ddy)
+        offset = b.mul(b.neg(b.mul(xy, scale)), b.sub(b.const(1.0), h0))
+        return b.add(uv, hold(b, offset))
+    vz = b.op("max", (b.op("abs", (b.swizzle(vt, 2),), FLOAT), b.const(VIEW_Z_MIN)), FLOAT)
+    shift = b.neg(b.mul(xy, b.div(scale, vz)))
+    # Steps: one per texel of the level the lookups read (the texel of level 0, or the footprint's
+    # length if larger), along the ray's whole run in uv; between min_steps and max_steps.
+    w, h = node.attr("tex").texture.size(0)
+    texel = b.const(1.0 / max(w, h))
+    if node.attr("mip") != "none":
+        foot = b.op("max", (b.op("length", (ddx,), FLOAT), b.op("length", (ddy,), FLOAT)), FLOAT)
+        foot = _select(b, _cmp(b, "lt", foot, b.const(1e30)), foot, b.const(1e30))  # NaN, ∞: huge
+        texel = b.op("max", (texel, foot), FLOAT)
+    run = b.op("ceil", (b.div(b.op("length", (shift,), FLOAT), texel),), FLOAT)
+    steps = b.op("clamp", (run, b.const(float(node.attr("min_steps"))), b.const(float(node.attr("max_steps")))), FLOAT)
+    offset = b.op("parallax_march", (uv, shift, steps, ddx, ddy), VEC2, tex=node.attr("tex"),
+                  mode="pom" if mode == "pom" else "steep", max_steps=node.attr("max_steps"),
+                  wrap=node.attr("wrap"), filter=node.attr("filter"), mip=node.attr("mip"))
+    return b.add(uv, hold(b, b.op("effect", (offset,), VEC2, name=f"{PARALLAX_LOOP} of '{node.op}'", by=node.op)))
+
+
+composite("parallax",
+          "parallax(tex: texture, uv: vec2, scale: float = 0.05, mode: enum(pom|steep|simple) = pom, "
+          "min_steps: const int = 4, max_steps: const int = 32, view: vec3 = (0, 0, 0), ddx: vec2 = 0, ddy: vec2 = 0, "
+          f"{_SAMPLING}) -> vec2",
+          """The uv shifted by parallax: where the view ray through `uv` meets the height map's surface, for every later lookup of the material.
+
+`tex` is the height map, a 2d data texture whose first channel is the height h in [0, 1] (1 at the polygon, 0
+`scale` below it, in uv units: the surface `bump(h, scale)` shades). With V the unit direction
+toward the eye in the tangent frame (the scene's own by default; `view:` gives one, for a 2D bake,
+whose default view is straight on and shifts nothing) and `shift = −scale·V.xy/max(|V.z|, 1/64)`:
+
+- `mode: simple` (Welsh 2004, offset limiting): `uv − scale·V.xy·(1 − h(uv))`, one lookup;
+- `mode: steep`: the first of n + 1 depths d_i = i/n along `uv + shift·d` at or below the
+  surface (McGuire & McGuire 2005);
+- `mode: pom` (the default; Tatarchuk 2006): the same linear search, then the secant between its
+  last two depths.
+
+The step count n is one per texel of the level the lookups read along the ray's run `|shift|`,
+`clamp(ceil(|shift| / max(texel, footprint)), min_steps, max_steps)`: few facing the surface, many
+at grazing angles (1 ≤ min_steps ≤ max_steps ≤ 128; equal for a fixed count). Every lookup is
+filtered explicitly at the footprint of the original uv (`ddx`, `ddy`, by default `dx(uv)`,
+`dy(uv)`), and the result is `uv + hold(offset)`: its derivatives are the original uv's. In GLSL
+the search is a loop of constant bound that ends at the first hit; the interpreter evaluates
+each step only on the pixels still searching. Self-shadowing is `parallax_shadow`. A constant
+`scale` of NaN or infinity, a colour image or a step count out of range is a diagnostic.""",
+          build=_parallax, family=F, effect=PARALLAX, check_attrs=_check_steps)

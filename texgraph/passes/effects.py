@@ -12,6 +12,15 @@ from ..ops.registry import get
 
 # Effect markers whose nodes read the derivative seeds (the scene's frame, relief's bump).
 DERIVATIVE_EFFECTS = ("tangent frame", "bump mapping 'bump'")
+# Ops that read a texture through the explicit filter besides 'sample' (their texture attribute,
+# and their footprint's arguments): parallax's height lookups, all in one loop node.
+TEXTURE_READERS = {"sample": ("tex", 1), "parallax_march": ("tex", 3)}
+
+
+def _texture(n: Node) -> str | None:
+    """The texture a lookup node reads (None for any other node)."""
+    reader = TEXTURE_READERS.get(n.op)
+    return n.attr(reader[0]).name if reader else None
 
 
 @dataclass(frozen=True)
@@ -48,11 +57,11 @@ def analyse(graph: Graph) -> list[Effect]:
             _one(effects, seen, n.attr("name"), n)
         elif n.op == "input" and n.attr("name") in MESH_INPUTS:
             _one(effects, seen, "mesh pass", n)
-        elif n.op == "sample":
-            tex = n.attr("tex").name
+        elif n.op in TEXTURE_READERS:
+            tex = _texture(n)
             if n.attr("mip") != "none":
                 _one(effects, seen, f"mip chain of texture '{tex}' ({n.attr('mip')} level selection)", n)
-            if int(n.attr("aniso")) > 1:
+            if int(n.attr("aniso") or 1) > 1:
                 _one(effects, seen, f"anisotropic filtering of texture '{tex}' (up to {n.attr('aniso')} taps)", n)
             _one(effects, seen, f"texture '{tex}' ({n.attr('filter')})", n)
         elif (kind := get(n.op).effect) is not None:  # an op's own effect class (a projection)
@@ -62,7 +71,8 @@ def analyse(graph: Graph) -> list[Effect]:
         # Who asked for the derivative pass's nodes: each texture lookup's footprint, the tangent
         # frame and bump mapping (listed as effects of their own too); a bare dx/dy is named by
         # its first user.
-        askers = [n for n in nodes if (n.op == "sample" and any(graph.nodes[a].op != "const" for a in n.args[1:]))
+        askers = [n for n in nodes if (n.op in TEXTURE_READERS and any(
+                  graph.nodes[a].op != "const" for a in n.args[TEXTURE_READERS[n.op][1]:]))
                   or (n.op == "effect" and n.attr("name") in DERIVATIVE_EFFECTS)]
         askers = askers or [graph.nodes[u] for u in graph.users()[seeds[0].id] if u in live][:1]
         name = f"derivatives (seeds {', '.join(sorted({s.attr('name') for s in seeds}))})"
@@ -74,5 +84,5 @@ def analyse(graph: Graph) -> list[Effect]:
 def textures_with_mips(graph: Graph) -> set[str]:
     """Textures some live sample node reads with mip-mapping: only these need a pyramid."""
     live = graph.reachable(graph.outputs.values())
-    return {n.attr("tex").name for n in graph.nodes
-            if n.id in live and n.op == "sample" and n.attr("mip") != "none"}
+    return {_texture(n) for n in graph.nodes
+            if n.id in live and n.op in TEXTURE_READERS and n.attr("mip") != "none"}
