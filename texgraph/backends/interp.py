@@ -73,7 +73,7 @@ class _Masks:
     """Per tile: which pixels each domain of the plan (texgraph/passes/domains.py) holds, and moving
     a value between a domain and a smaller or larger one.  A domain here is a pair (objects,
     conditions): the pixels whose hit object (from the index) is one of ``objects`` (``ALL``: any)
-    and where every condition node holds.  A value of a domain holds its pixels only, in order (a
+    and where every condition node is above 0.  A value of a domain holds its pixels only, in order (a
     compact array); the domain (``ALL``, no conditions) holds every pixel of the tile."""
 
     def __init__(self, pixels: int):
@@ -83,9 +83,10 @@ class _Masks:
         self._masks: dict[tuple, np.ndarray] = {}
 
     def condition(self, nid: int, value: np.ndarray, dom: tuple) -> None:
-        """Record condition ``nid``'s value, computed on domain ``dom``, for the masks."""
+        """Record where condition ``nid`` (``only``'s ``when``) is above 0, from its value computed on
+        domain ``dom``, for the masks."""
         full = np.zeros(self.pixels, dtype=bool)
-        full[self.mask(dom)] = np.broadcast_to(np.asarray(value, dtype=bool), (int(self.count(dom)),))
+        full[self.mask(dom)] = np.broadcast_to(np.asarray(value) > 0, (int(self.count(dom)),))
         self.holds[nid] = full
 
     def mask(self, dom: tuple) -> np.ndarray:

@@ -96,6 +96,10 @@ float tg_fbm_$F(vec3 p, int octaves, float lacunarity, float gain) {
 float tg_octaves_$F(vec3 p, int octaves, float w, float f, float amp, float lacunarity, float gain,
                     bool absolute, float mean) {
     float sum = 0.0;
+    // |w| where below 1e30, else 1e30 (NaN and infinities too), by the bits: a compiler may drop a
+    // comparison's NaN case, an unsigned comparison of the bits it cannot
+    uint bits = floatBitsToUint(w) & 0x7fffffffu;
+    w = bits < 0x7149f2cau ? uintBitsToFloat(bits) : 1.0e+30;
     for (int i = 0; i < octaves; ++i) {
         float a = min(max(2.0 - f * w * 2.0, 0.0), 1.0);
         if (a <= 0.0 && !absolute && lacunarity >= 1.0) break;

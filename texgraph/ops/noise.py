@@ -345,8 +345,11 @@ def faded_octaves(b: NodeBuilder, p: int, width: int, frequency: int, amplitude:
 def _noise_octaves(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
     """Σ amplitude·(a·n + (1 − a)·mean) over the octaves, n = noise(frequency·p) (|noise| for
     ``kind: abs``) and a = clamp(2 − frequency·width·FADE_SLOPE, 0, 1); n is needed only where
-    a > 0 (``only``), which is what lets the interpreter skip it (docs/antialiasing.md)."""
+    a > 0 (``only(n, a)``), which is what lets the interpreter skip it (docs/antialiasing.md)."""
     p, width, frequency, amplitude, lacunarity, gain = args
+    huge = b.const(HUGE_FOOTPRINT)
+    width = b.op("abs", (width,), FLOAT)
+    width = b.op("select", (b.op("lt", (width, huge), BOOL), width, huge), FLOAT)  # NaN, ∞: huge
     absolute = node.attr("kind") == "abs"
     mean = b.const(ABS_MEAN[node.attr("basis")]) if absolute else None
     total = None
@@ -356,7 +359,7 @@ def _noise_octaves(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
         n = b.op(BASIS_OPS[node.attr("basis")], (b.mul(frequency, p),), FLOAT)
         if absolute:
             n = b.op("abs", (n,), FLOAT)
-        term = b.mul(a, b.op("only", (n, b.op("gt", (a, b.const(0.0)), BOOL)), FLOAT))
+        term = b.mul(a, b.op("only", (n, a), FLOAT))
         if absolute:
             term = b.add(term, b.mul(b.sub(b.const(1.0), a), mean))
         total = b.add(total, b.mul(amplitude, term))
@@ -398,16 +401,16 @@ def _only_d(d, node, dargs):
     return None if dargs[0] is None else d.op("only", (dargs[0], node.args[1]), FLOAT)
 
 
-op("only", "only(x: float, when: bool) -> float",
-   """`x` where `when` holds, else 0: `if when then x else 0`, with the promise that x is needed
-nowhere else.
+op("only", "only(x: float, when: float) -> float",
+   """`x` where `when > 0`, else 0: `if when > 0 then x else 0`, with the promise that x is needed
+nowhere else (a NaN `when` counts as not above 0).
 
 The interpreter's evaluation plan (texgraph/passes/domains.py) computes x, and everything only x
-needs, on the pixels where `when` holds alone, so work that most pixels skip costs them nothing:
+needs, on the pixels where `when > 0` alone, so work that most pixels skip costs them nothing:
 this is how `fbm` and `turbulence` with `filter: box` skip the octaves a pixel cannot show
-(docs/antialiasing.md). In GLSL it is the choice `when ? x : 0.0`.""",
-   numpy=lambda ev, x, when: np.where(when, x, 0), glsl="({when} ? {x} : 0.0)", family=F, accuracy="exact",
-   derivative_doc=("`only(x, when)`", "`only(dx, when)`", "where `when` changes: a jump of the value only"),
+(docs/antialiasing.md). In GLSL it is the choice `when > 0.0 ? x : 0.0`.""",
+   numpy=lambda ev, x, when: np.where(when > 0, x, 0), glsl="({when} > 0.0 ? {x} : 0.0)", family=F, accuracy="exact",
+   derivative_doc=("`only(x, when)`", "`only(dx, when)`", "where `when > 0` changes: a jump of the value only"),
    derivative=_only_d)
 
 

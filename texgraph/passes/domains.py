@@ -7,10 +7,10 @@ A node's *domain* is where its value is needed, as a conjunction of two kinds of
   it picks them per object (texgraph/scene/assemble.py): ``x`` is needed only where the pixel's
   hit object is one of ``objects``.  ``Plan.domain`` holds, per node, the set of hit objects on
   whose pixels its value is needed (``ALL``: every pixel);
-* **conditions.** ``only(x, when)`` (texgraph/ops/noise.py) is ``x`` where ``when`` holds and 0
-  elsewhere: ``x`` is needed only where ``when`` holds (and where ``only`` itself is needed).
-  ``Plan.when`` holds, per node, the condition nodes that all hold wherever it is needed (absent:
-  none).  The octaves of a filtered ``fbm`` that a pixel cannot show are skipped this way.
+* **conditions.** ``only(x, when)`` (texgraph/ops/noise.py) is ``x`` where ``when > 0`` and 0
+  elsewhere: ``x`` is needed only where ``when > 0`` (and where ``only`` itself is needed).
+  ``Plan.when`` holds, per node, the condition nodes that are all above 0 wherever it is needed
+  (absent: none).  The octaves of a filtered ``fbm`` that a pixel cannot show are skipped this way.
 
 Needs flow from the outputs back to the arguments.  A node needed by several takes the union of
 their domains: the union of their object sets, and the *intersection* of their condition sets (a
