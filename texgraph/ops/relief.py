@@ -242,8 +242,10 @@ pointing straight down (t.z = 0) gives −u normalised, finite.""",
 # polygon the surface lies at depth s = 1 − h below it, in units of `scale`.  The view ray that
 # meets the polygon at uv, seen from the tangent-space direction V toward the eye, is at
 # uv + shift·d at depth d, with shift = −scale·V.xy/V.z (uv per unit depth).
-PARALLAX = "parallax"  # the effect classes compile --explain reports
 PARALLAX_LOOP = "parallax loop"
+# Each mode's effect (marked by the builder, not around every call: a scale of 0 builds nothing).
+PARALLAX_KIND = {"pom": "parallax occlusion mapping", "steep": "steep parallax",
+                 "simple": "parallax with offset limiting"}
 MAX_PARALLAX_STEPS = 128  # the GLSL loop's constant bound (glsl/relief.glsl), and the steps' limit
 VIEW_Z_MIN = 1.0 / 64  # |V.z| is taken as at least this: a grazing view shifts by at most 64·scale
 AUTO = (0.0, 0.0, 0.0)  # the `view` (and `light`) that means the surface's own
@@ -379,6 +381,11 @@ def _tangent_view(b: NodeBuilder, view: int) -> int:
     return _unit_or(b, view, b.const(UP, VEC3))
 
 
+def _marked(b: NodeBuilder, node: Node, value: int, name: str) -> int:
+    """``value`` inside an effect marker that ``compile --explain`` reports as needed by ``node``."""
+    return b.op("effect", (value,), b.type(value), name=name, by=node.op)
+
+
 def _parallax(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
     uv, scale, view, ddx, ddy = args
     _check_finite(b, node, scale, "scale")
@@ -391,7 +398,7 @@ def _parallax(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
         # Welsh 2004, offset limiting: the shift at the depth read at uv itself, not divided by V.z.
         h0 = _sample_height(b, node, uv, ddx, ddy)
         offset = b.mul(b.neg(b.mul(xy, scale)), b.sub(b.const(1.0), h0))
-        return b.add(uv, hold(b, offset))
+        return b.add(uv, hold(b, _marked(b, node, offset, f"{PARALLAX_KIND[mode]} '{node.op}'")))
     vz = b.op("max", (b.op("abs", (b.swizzle(vt, 2),), FLOAT), b.const(VIEW_Z_MIN)), FLOAT)
     shift = b.neg(b.mul(xy, b.div(scale, vz)))
     # Steps: one per texel of the level the lookups read (the texel of level 0, or the footprint's
@@ -407,7 +414,8 @@ def _parallax(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
     offset = b.op("parallax_march", (uv, shift, steps, ddx, ddy), VEC2, tex=node.attr("tex"),
                   mode="pom" if mode == "pom" else "steep", max_steps=node.attr("max_steps"),
                   wrap=node.attr("wrap"), filter=node.attr("filter"), mip=node.attr("mip"))
-    return b.add(uv, hold(b, b.op("effect", (offset,), VEC2, name=f"{PARALLAX_LOOP} of '{node.op}'", by=node.op)))
+    offset = _marked(b, node, offset, f"{PARALLAX_LOOP} of '{node.op}'")
+    return b.add(uv, hold(b, _marked(b, node, offset, f"{PARALLAX_KIND[mode]} '{node.op}'")))
 
 
 composite("parallax",
@@ -435,4 +443,4 @@ filtered explicitly at the footprint of the original uv (`ddx`, `ddy`, by defaul
 the search is a loop of constant bound that ends at the first hit; the interpreter evaluates
 each step only on the pixels still searching. Self-shadowing is `parallax_shadow`. A constant
 `scale` of NaN or infinity, a colour image or a step count out of range is a diagnostic.""",
-          build=_parallax, family=F, effect=PARALLAX, check_attrs=_check_steps)
+          build=_parallax, family=F, check_attrs=_check_steps)
