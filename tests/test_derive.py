@@ -215,8 +215,10 @@ PIXEL_DIFFERENCE = {"sample"}
 @pytest.mark.parametrize("name", DIFFERENTIABLE)
 def test_every_public_op_matches_central_differences(name):
     # Only pixels where the difference is stable are compared: with steps h and 2h it agrees to
-    # the bound at a smooth point and differs by far more within 2h of a kink or jump.  At least
-    # half of the pixels must qualify, so that the check cannot pass by excluding them.
+    # the bound at a smooth point and differs by far more within 2h of a kink or jump; and the
+    # one-sided differences tell a kink centred on the pixel (as |x| at 0: both central
+    # differences are the same mean of the two slopes, which the rule, taking one side, is not).  At least half of the pixels must qualify, so that the check
+    # cannot pass by excluding them.
     g = public_graph(name)
     base = f64(g)
     if name in PIXEL_DIFFERENCE:
@@ -228,8 +230,13 @@ def test_every_public_op_matches_central_differences(name):
         return
     for axis, (ox, oy), size in (("x", (1, 0), W), ("y", (0, 1), H)):
         fd = [(f64(g, s * ox, s * oy)["f"] - f64(g, -s * ox, -s * oy)["f"]) / (2 * s) for s in (STEP, 2 * STEP)]
+        # forward − backward difference, (f(x+s) − 2f(x) + f(x−s))/s: s·f″ where smooth (halves
+        # with the step), the change of slope at a kink (does not)
+        bend = [(f64(g, s * ox, s * oy)["f"] - 2 * base["f"] + f64(g, -s * ox, -s * oy)["f"]) / s
+                for s in (STEP, 2 * STEP)]
         scale = max(1.0, np.abs(fd[0]).max())
-        smooth = np.abs(fd[0] - fd[1]) <= RTOL * scale
+        kink = np.abs(bend[0] - bend[1] / 2) > RTOL * scale + 0.25 * np.abs(bend[0])
+        smooth = (np.abs(fd[0] - fd[1]) <= RTOL * scale) & ~kink
         assert smooth.mean() >= 0.5, (name, axis, smooth.mean())
         analytic = base[f"f{axis}"] * size
         assert (np.abs(analytic - fd[0])[smooth] <= RTOL * scale).all(), (name, axis)
