@@ -9,13 +9,15 @@ import functools
 import os
 import re
 import sys
-from typing import Any, Callable, Iterable, Iterator
+from typing import TYPE_CHECKING, Any, Callable, Iterable, Iterator
 
 import click
 
-from .backends.gl import MAX_SIZE, GLUnavailable
+from .backends.glcontext import MAX_SIZE, GLUnavailable  # not .gl: --help imports this module
 from .diagnostics import CompileError, Diagnostic, Span, render
-from .ir import Graph
+
+if TYPE_CHECKING:  # only an annotation: the command line's start-up imports no IR
+    from .ir import Graph
 
 EXIT_OK = 0
 EXIT_USER = 1  # a user mistake: diagnostics on stderr

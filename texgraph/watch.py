@@ -8,20 +8,25 @@ watched too, so fixing a broken import re-renders.  Events come from watchfiles 
 equivalents); on each wake-up, including a periodic one, the files' modification times and sizes
 are compared with those seen at the last render too, so a change made while rendering, before
 the watcher started, is not missed.
+
+watchfiles is imported by :func:`run`, not when this module is imported, so that the other
+commands, which import the CLI and with it this module, start without it.
 """
 from __future__ import annotations
 
 import threading
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import click
-import watchfiles
 
 from .commandline import report
 from .diagnostics import CompileError, Diagnostic
 from .ir import Graph
 from .pipeline import input_files
+
+if TYPE_CHECKING:
+    import watchfiles
 
 WAKE_MS = 500  # the periodic wake-up, to compare the files' stamps
 
@@ -88,6 +93,8 @@ def run(file: str, build: Callable[[], Graph], render: Callable[[Graph], None],
     """Render ``file`` (``build`` compiles it, ``render`` writes the images), then again on every
     change of a watched file, until ``stop`` is set or Ctrl-C (raised as KeyboardInterrupt).
     Raises CompileError only when there is nothing to watch: the file's folder does not exist."""
+    import watchfiles  # here, not at the top: see the module's docstring
+
     session = _Session(file, build, render)
     click.echo(f"watching {session.root.name}; Ctrl-C to stop", err=True)
     session.attempt()

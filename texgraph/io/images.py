@@ -15,18 +15,24 @@ How values reach a file:
 * Alpha (the fourth channel) is written straight, never premultiplied or divided.
 * Files are written to a temporary name beside the target and renamed over it
   (:mod:`texgraph.io.atomic`), and carry no timestamp, so the same pixels give the same bytes.
+
+OpenImageIO is imported by the functions that write, not when this module is imported, so the
+commands that write no image (``texgraph check``, ``compile``, ``--help``) start without it.
 """
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import OpenImageIO as oiio
 
 from ..diagnostics import CompileError, Diagnostic
 from ..types import Type
 from . import color
 from .atomic import atomic_path
+
+if TYPE_CHECKING:
+    import OpenImageIO as oiio
 
 # File extension -> OpenImageIO format name.
 FORMATS = {".png": "png", ".exr": "openexr", ".tif": "tiff", ".tiff": "tiff"}
@@ -95,6 +101,8 @@ def _pixel_type(fmt: str, bits: int | None, half: bool) -> str:
 
 
 def _encode_file(path: Path, fmt: str, pixels: np.ndarray, spec: oiio.ImageSpec) -> None:
+    import OpenImageIO as oiio  # here, not at the top: see the module's docstring
+
     out = oiio.ImageOutput.create(fmt)
     if out is None:
         raise OSError(oiio.geterror() or f"OpenImageIO has no {fmt} writer")
@@ -114,6 +122,8 @@ def write_image(path: str | Path, pixels: np.ndarray, type: Type, *, bits: int |
                 half: bool = False, view: tuple[str, str | None] | None = None) -> None:
     """Write one output's ``(height, width, channels)`` pixels to ``path`` (format by extension);
     ``bits`` (8 or 16, default 8) is for PNG and TIFF, ``half`` for EXR; ``view`` see :func:`encode`."""
+    import OpenImageIO as oiio  # here, not at the top: see the module's docstring
+
     fmt = file_format(path)
     pixel_type = _pixel_type(fmt, bits, half)
     data, names, space = encode(pixels, type, fmt, view)

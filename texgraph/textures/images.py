@@ -47,14 +47,16 @@ import sys
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator
+from typing import TYPE_CHECKING, Iterator
 
 import numpy as np
-import OpenImageIO as oiio
 
 from ..diagnostics import did_you_mean
 from ..io import color, inputs
 from .errors import TextureError
+
+if TYPE_CHECKING:
+    import OpenImageIO as oiio
 
 MAX_SIDE = 16384
 MAX_TEXELS = 1 << 24  # 16 Mi texels: 256 MiB as float32 RGBA, before the pyramid's third more
@@ -163,6 +165,10 @@ def _read(path: str, all_subimages: bool) -> tuple[list[oiio.ImageSpec], np.ndar
 
 def _read_checked(path: str, all_subimages: bool) -> tuple[list[oiio.ImageSpec], np.ndarray]:
     """:func:`_read` after its checks: OpenImageIO opens and decodes the file."""
+    # OpenImageIO is imported here, where a texture is read, not at the top, so that compiling a
+    # graph (texgraph check, compile) starts without it.
+    import OpenImageIO as oiio
+
     config = oiio.ImageSpec()
     config.attribute("oiio:UnassociatedAlpha", 1)  # keep straight alpha straight
     inp = oiio.ImageInput.open(path, config)
