@@ -9,10 +9,12 @@ from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
+import lark
 from lark import Lark, Token, Transformer, Tree, v_args
 from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken, VisitError
 
 from ..diagnostics import SOURCES, CompileError, Diagnostic, Span, normalise_newlines
+from ..io import cache
 from ..io.inputs import InputError, read_file
 from . import ast
 
@@ -53,10 +55,20 @@ def _keep_comment(tok: Token) -> Token:
     return tok
 
 
+def _tables_file() -> str | bool:
+    """Where lark keeps the LALR tables it builds from the grammar (building them is most of a
+    short command's start-up), or False (no cache).  lark checks the grammar's and its options'
+    hash in the file and rebuilds on a mismatch or a file it cannot read."""
+    folder = cache.ensure()
+    if folder is None:
+        return False
+    return str(folder / f"grammar-lark{lark.__version__}-py{sys.version_info[0]}{sys.version_info[1]}.lalr")
+
+
 @lru_cache(maxsize=1)
 def parser() -> Lark:
     return Lark(grammar_text(), parser="lalr", propagate_positions=True, maybe_placeholders=False,
-                lexer_callbacks={"COMMENT": _keep_comment, "BLOCK_COMMENT": _keep_comment})
+                lexer_callbacks={"COMMENT": _keep_comment, "BLOCK_COMMENT": _keep_comment}, cache=_tables_file())
 
 
 def _span(file: str, meta_or_token) -> Span:
