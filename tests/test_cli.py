@@ -602,11 +602,12 @@ def test_a_missing_output_says_which_file(graph_file, tmp_path):
 def test_an_internal_error_is_one_line_with_the_version_and_exit_4(graph_file, monkeypatch):
     # The last resort: a bug (here a planted one) is never a traceback; TEXGRAPH_DEBUG=1 shows it.
     from texgraph import cli as cli_module
+    from texgraph.commands import shared
 
     def broken(*args, **kwargs):
         raise RuntimeError("planted \x1b[31m bug\nsecond line")
 
-    monkeypatch.setattr(cli_module, "compile_file", broken)
+    monkeypatch.setattr(shared, "compile_file", broken)  # what check and compile compile with
     with pytest.raises(SystemExit) as exit_info:
         cli_module.cli.main(["compile", str(graph_file)], prog_name="texgraph")
     assert exit_info.value.code == 4
@@ -618,8 +619,9 @@ def test_an_internal_error_is_one_line_with_the_version_and_exit_4(graph_file, m
 def test_the_internal_error_line_is_escaped_and_names_the_version(graph_file, monkeypatch, capsys):
     import texgraph
     from texgraph import cli as cli_module
+    from texgraph.commands import shared
 
-    monkeypatch.setattr(cli_module, "compile_file", lambda *a, **k: (_ for _ in ()).throw(KeyError("\x1b]0;x\x07")))
+    monkeypatch.setattr(shared, "compile_file", lambda *a, **k: (_ for _ in ()).throw(KeyError("\x1b]0;x\x07")))
     with pytest.raises(SystemExit):
         cli_module.cli.main(["compile", str(graph_file)], prog_name="texgraph")
     err = capsys.readouterr().err

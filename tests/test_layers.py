@@ -11,9 +11,11 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "texgraph"
 
 # Imports inside functions that are not there to dodge a cycle: the language server loads pygls
-# only for `texgraph lsp`, and the op registry discovers its family modules.
+# only for `texgraph lsp`, and the op registry discovers its family modules.  (The command line
+# imports each command's module when the command runs, by name, from its registry: see
+# test_the_command_registry_names_only_command_modules.)
 ALLOWED_LAZY = {
-    ("texgraph/cli.py", "texgraph.lsp.server"),
+    ("texgraph/commands/tools.py", "texgraph.lsp.server"),
     ("texgraph/ops/registry.py", "texgraph"),
 }
 
@@ -64,3 +66,21 @@ def test_the_lazy_import_finder_finds_one(tmp_path):
     probe.parent.mkdir(parents=True)
     probe.write_text("import os\n\ndef f():\n    from ..ops import registry\n    import numpy\n    return registry\n")
     assert lazy_project_imports(tmp_path) == {("texgraph/passes/probe.py", "texgraph.ops")}
+
+
+# The modules texgraph/cli.py may import lazily (by name, when a command runs): the command modules.
+LAZY_COMMAND_MODULES = {"texgraph.commands.build", "texgraph.commands.render", "texgraph.commands.tools",
+                        "texgraph.crosscheck", "texgraph.bundle", "texgraph.preview"}
+
+
+def test_the_command_registry_names_only_command_modules():
+    # cli.py's registry is the one place a texgraph module is imported by name at run time; it may
+    # name only these modules, each of which defines commands, and nothing else in the package
+    # uses importlib to load a texgraph module (but the op registry's discovery of its families).
+    from texgraph import cli
+
+    assert {e.module for e in cli.COMMANDS.values()} <= LAZY_COMMAND_MODULES
+    by_name = {PACKAGE / "cli.py", PACKAGE / "ops" / "registry.py"}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        if path not in by_name:
+            assert "import_module(" not in path.read_text(encoding="utf-8"), path
