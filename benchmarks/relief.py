@@ -110,16 +110,188 @@ def run() -> str:
     ])
 
 
-def write(section: str) -> None:
+def write(section: str, begin: str = BEGIN, end_marker: str = END) -> None:
     doc = OUT.read_text(encoding="utf-8")
-    start, end = doc.index(BEGIN), doc.index(END) + len(END)
+    start, end = doc.index(begin), doc.index(end_marker) + len(end_marker)
     OUT.write_text(doc[:start] + section + doc[end:], encoding="utf-8")
 
 
+# ================================================================ parallax
+# The brick wall of examples/scene_relief.tg's POM wall (textures/brick_height.png, 3 cm deep in
+# uv units), seen from near-normal to grazing.  The error is that of the point of the surface
+# each pixel shows: |q − q*| in texels of the height map, q the technique's uv and q* the exact
+# intersection of the pixel's ray with the height field (the map's level 0, bilinear), found in
+# float64 by a march of REF_STEPS steps and REF_BISECT bisections.  Bump and normal mapping do not
+# move the uv: their error is that of q = uv.
+PW, PH = 160, 120
+P_BEGIN, P_END = "<!-- benchmarks/relief.py parallax: begin -->", "<!-- benchmarks/relief.py parallax: end -->"
+PLOT = ROOT / "docs" / "relief.png"
+P_VIEWS = {"0°": 0.0, "45°": 45.0, "70°": 70.0, "80°": 80.0}
+P_SCALE = 0.03
+P_TILE = 2.0  # uv·2 on the wall: 2 × 2 repeats of the map
+REF_STEPS, REF_BISECT = 2048, 24
+HEIGHT_MAP = ROOT / "examples" / "textures" / "brick_height.png"
+P_VARIANTS = {"bump / normal map": None, "simple": "mode: simple"}
+for _n in (4, 8, 16, 32, 64):
+    P_VARIANTS[f"steep {_n}"] = f"mode: steep, min_steps: {_n}, max_steps: {_n}"
+for _n in (4, 8, 16, 32, 64):
+    P_VARIANTS[f"pom {_n}"] = f"min_steps: {_n}, max_steps: {_n}"
+for _n in (8, 16, 32, 64):
+    P_VARIANTS[f"pom adaptive 4–{_n}"] = f"min_steps: 4, max_steps: {_n}"
+
+
+def parallax_source(view_deg: float, settings: str | None) -> str:
+    a = np.radians(view_deg)
+    eye = (0.0, 0.75 + 2.2 * np.sin(a), 2.2 * np.cos(a))
+    base = f"uv * {P_TILE}"
+    q = base if settings is None else f"parallax(hm, {base}, {P_SCALE}, {settings})"
+    normal = f"bump(sample(hm, {base}).r, {P_SCALE})" if settings is None else f"bump(sample(hm, q).r, {P_SCALE})"
+    return (f'texture hm: 2d = "{HEIGHT_MAP}" (data)\n'
+            f"camera cam = perspective(eye: ({eye[0]:.6f}, {eye[1]:.6f}, {eye[2]:.6f}), target: (0, 0.75, 0), fov: 40)\n"
+            "light l = directional(direction: (-0.7, -0.5, -0.5), intensity: 2.5)\n"
+            "environment sky = uniform(#40485a)\n"
+            f"let q = {q}\n"
+            "output shown: vec2 = q\n"
+            f"output start: vec2 = {base}\n"
+            "output vt: vec3 = (dot(view, tangent), dot(view, bitangent), dot(view, world_normal))\n"
+            f"material m = surface(albedo: (0.6, 0.3, 0.2), roughness: 0.6, normal: {normal})\n"
+            "object wall = plane(size: (4, 4), material: m, rotate: (90, 0, 0), translate: (0, 0.75, 0))\n")
+
+
+def _bilinear(img: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Level 0 of the map at uv ``q`` (..., 2), bilinear, wrapping (the definition's texel centres)."""
+    h, w = img.shape
+    x, y = q[..., 0] * w - 0.5, q[..., 1] * h - 0.5  # row 0 of the texels is v = 0
+    x0, y0 = np.floor(x), np.floor(y)
+    fx, fy = x - x0, y - y0
+    i0, j0 = x0.astype(np.int64) % w, y0.astype(np.int64) % h
+    i1, j1 = (i0 + 1) % w, (j0 + 1) % h
+    return ((img[j0, i0] * (1 - fx) + img[j0, i1] * fx) * (1 - fy) + (img[j1, i0] * (1 - fx) + img[j1, i1] * fx) * fy)
+
+
+def reference(start: np.ndarray, vt: np.ndarray) -> np.ndarray:
+    """The exact intersection: the first depth d in [0, 1] with d ≥ 1 − h(start + shift·d)."""
+    from texgraph import textures
+
+    img = textures.load(str(HEIGHT_MAP), "2d", data=True).base[0, :, :, 0].astype(np.float64)
+    v = vt / np.maximum(np.linalg.norm(vt, axis=-1, keepdims=True), 1e-300)
+    sh = -P_SCALE * v[..., :2] / np.maximum(np.abs(v[..., 2:3]), 1 / 64)
+    lo = np.zeros(start.shape[:-1])
+    hi = np.ones(start.shape[:-1])
+    todo = np.ones(start.shape[:-1], dtype=bool)
+    prev = np.zeros(start.shape[:-1])
+    for i in range(REF_STEPS + 1):
+        idx = np.nonzero(todo)
+        if not idx[0].size:
+            break
+        d = i / REF_STEPS
+        f = d - (1 - np.clip(_bilinear(img, start[idx] + sh[idx] * d), 0, 1))
+        hit = f >= 0
+        lo[idx] = np.where(hit, prev[idx], d)
+        hi[idx] = np.where(hit, d, hi[idx])
+        prev[idx] = d
+        todo[tuple(a[hit] for a in idx)] = False
+    for _ in range(REF_BISECT):
+        mid = 0.5 * (lo + hi)
+        f = mid - (1 - np.clip(_bilinear(img, start + sh * mid[..., None]), 0, 1))
+        hi, lo = np.where(f >= 0, mid, hi), np.where(f >= 0, lo, mid)
+    return start + sh * hi[..., None]
+
+
+def measure_parallax() -> tuple[list[list[str]], dict]:
+    from texgraph import textures
+
+    texels = textures.load(str(HEIGHT_MAP), "2d", data=True).size(0)[0]
+    rows, points = [], {}
+    for view, deg in P_VIEWS.items():
+        graphs = {k: compile_text(parallax_source(deg, s), "parallax_bench.tg").graph for k, s in P_VARIANTS.items()}
+        base = interp.evaluate(graphs["bump / normal map"], PW, PH, precision="f64")
+        wall = np.linalg.norm(base["vt"], axis=-1) > 0
+        ref = reference(base["start"][wall], base["vt"][wall])
+        cpu_t = {k: median_time(lambda g=g: interp.evaluate(g, PW, PH, outputs=["color"]), CPU_RUNS,
+                                clock=time.process_time) for k, g in graphs.items()}
+        gl_t = dict(zip(graphs, gl_times_at(list(graphs.values()), PW, PH)))
+        for k, g in graphs.items():
+            errs = []
+            for q in (interp.evaluate(g, PW, PH, outputs=["shown"])["shown"], gl.render(g, PW, PH)["shown"]):
+                d = np.linalg.norm(q[wall] - ref, axis=-1) * texels  # uv units to texels of the map
+                errs += [f"{np.sqrt(np.mean(d * d)):.3f}", f"{d.max():.2f}"]
+            points.setdefault(view, {})[k] = (float(errs[0]), cpu_t[k], gl_t[k])
+            rows.append([view, k, *errs, ms(cpu_t[k]), ms(gl_t[k])])
+    return rows, points
+
+
+def gl_times_at(graphs: list, w: int, h: int) -> list[float]:
+    frames = [gl.Prepared(g, w, h) for g in graphs]
+    try:
+        for f in frames:
+            f.draw()
+        times: list[list[float]] = [[] for _ in frames]
+        for _ in range(GL_RUNS):
+            for k, f in enumerate(frames):
+                t0 = time.perf_counter()
+                f.draw()
+                times[k].append(time.perf_counter() - t0)
+    finally:
+        for f in frames:
+            f.release()
+    return [sorted(t)[len(t) // 2] for t in times]
+
+
+def plot(points: dict) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(points), figsize=(4 * len(points), 3.6), sharey=True)
+    for ax, (view, pts) in zip(axes, points.items()):
+        for prefix, style in (("steep ", "s-"), ("pom ", "o-"), ("pom adaptive", "^-")):
+            ks = [k for k in pts if k.startswith(prefix) and (prefix == "pom adaptive" or "adaptive" not in k)]
+            if ks:
+                ax.plot([pts[k][1] * 1e3 for k in ks], [max(pts[k][0], 1e-3) for k in ks], style, label=prefix.strip())
+        for k, m in (("simple", "D"), ("bump / normal map", "x")):
+            ax.plot([pts[k][1] * 1e3], [max(pts[k][0], 1e-3)], m, label=k)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_title(f"view {view}")
+        ax.set_xlabel("cpu frame (ms)")
+    axes[0].set_ylabel("uv error, rmse (texels)")
+    axes[-1].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(PLOT, dpi=110)
+
+
+def run_parallax(with_plot: bool) -> str:
+    rows, points = measure_parallax()
+    if with_plot:
+        plot(points)
+    header = ["view", "technique", "cpu f32 rmse", "cpu f32 max", "gl rmse", "gl max", "cpu frame", "gl frame"]
+    return "\n".join([
+        P_BEGIN,
+        f"`benchmarks/relief.py`, {PW}×{PH}, the wall filling the view, depth {P_SCALE} in uv units, the map "
+        f"{P_TILE:g}×{P_TILE:g} over the wall; error in texels of the map against the float64 intersection "
+        f"({REF_STEPS} steps, {REF_BISECT} bisections); frames are the shaded image (POM's uv read by a bump).",
+        "",
+        table(header, rows),
+        "",
+        f"GL: {gl.renderer()}.",
+        P_END,
+    ])
+
+
 if __name__ == "__main__":
-    s = run()
-    if "--write" in sys.argv[1:]:
-        write(s)
-        print(f"wrote {OUT.relative_to(ROOT)}")
+    args = sys.argv[1:]
+    if "--parallax" in args:
+        s = run_parallax("--write" in args)
+        if "--write" in args:
+            write(s, P_BEGIN, P_END)
+            print(f"wrote {OUT.relative_to(ROOT)} and {PLOT.relative_to(ROOT)}")
+        else:
+            emit(s)
     else:
-        emit(s)
+        s = run()
+        if "--write" in args:
+            write(s)
+            print(f"wrote {OUT.relative_to(ROOT)}")
+        else:
+            emit(s)
