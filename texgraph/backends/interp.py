@@ -34,15 +34,19 @@ def param_values(graph: Graph, overrides: dict[str, tuple] | None, dtype) -> dic
 
 
 def bake_inputs(x0: int, y0: int, w: int, h: int, width: int, height: int, dtype,
-                extra: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
+                extra: dict[str, np.ndarray] | None = None,
+                uv_offset: tuple[int, int] | None = None) -> dict[str, np.ndarray]:
     """The inputs (uv, position, the other surface inputs and the derivative seeds) for the tile
     whose top-left pixel is (x0, y0) (rows counted from the top).  ``extra`` holds whole-image
     renderer inputs ``(height·width, C)`` (a scene's mesh pass), of which the tile's pixels are
-    taken."""
+    taken.  ``uv_offset`` (a UDIM tile's corner, texgraph/textures/udim.py): the bake covers
+    ``[u, u+1] × [v, v+1]`` instead of the unit square."""
     cols = np.arange(x0, x0 + w, dtype=dtype)
     rows_from_bottom = (height - 1 - np.arange(y0, y0 + h)).astype(dtype)
     u = (cols + dtype(0.5)) / dtype(width)
     v = (rows_from_bottom + dtype(0.5)) / dtype(height)
+    if uv_offset is not None:
+        u, v = u + dtype(uv_offset[0]), v + dtype(uv_offset[1])
     uu, vv = np.meshgrid(u, v)
     uv = np.stack([uu.ravel(), vv.ravel()], axis=-1)
     position = np.concatenate([uv, np.zeros((uv.shape[0], 1), dtype=dtype)], axis=-1)
@@ -149,12 +153,53 @@ def _meet(a: tuple, b: tuple) -> tuple:
     return objects, a[1] | b[1]
 
 
+def strips(width: int, height: int, tile_pixels: int) -> list[tuple[int, int]]:
+    """The rows of :func:`tiles` as ``(y0, h)``: strips of whole tiles, top to bottom, so a strip
+    evaluated on its own gives the pixels the whole image's tiling gives."""
+    return list(dict.fromkeys((y0, h) for _, y0, _, h in tiles(width, height, tile_pixels)))
+
+
 def evaluate(graph: Graph, width: int, height: int, *, outputs: list[str] | None = None,
              precision: str = "f32", params: dict[str, tuple] | None = None,
              tile_pixels: int = DEFAULT_TILE, extra: dict[str, np.ndarray] | None = None,
              progress: Callable[[int, int], None] | None = None) -> dict[str, np.ndarray]:
     """Render the named outputs (all by default) into ``(height, width, channels)`` arrays; row 0 is
     the top of the image.  ``extra``: renderer inputs, see :func:`bake_inputs`."""
+    dtype = PRECISIONS[precision]
+    names = list(outputs or graph.outputs)
+    results = {n: np.zeros((height, width, graph.nodes[graph.outputs[n]].type.width), dtype=dtype) for n in names}
+    for x0, y0, w, h, values in evaluate_tiles(graph, width, height, outputs=names, precision=precision,
+                                               params=params, tile_pixels=tile_pixels, extra=extra,
+                                               progress=progress):
+        for name, v in values.items():
+            results[name][y0:y0 + h, x0:x0 + w, :] = v
+    return results
+
+
+def evaluate_strip(graph: Graph, width: int, height: int, y0: int, h: int, **kwargs) -> dict[str, np.ndarray]:
+    """The rows ``y0 .. y0 + h`` (a strip of :func:`strips`) of every named output, as
+    ``(h, width, channels)`` arrays: what :func:`evaluate` puts there.  ``kwargs`` as for
+    :func:`evaluate_tiles` (``rows`` excepted)."""
+    names = list(kwargs.pop("outputs", None) or graph.outputs)
+    dtype = PRECISIONS[kwargs.get("precision", "f32")]
+    out = {n: np.zeros((h, width, graph.nodes[graph.outputs[n]].type.width), dtype=dtype) for n in names}
+    for x0, ty, w, th, values in evaluate_tiles(graph, width, height, outputs=names, rows=[y0], **kwargs):
+        for name, v in values.items():
+            out[name][ty - y0:ty - y0 + th, x0:x0 + w, :] = v
+    return out
+
+
+def evaluate_tiles(graph: Graph, width: int, height: int, *, outputs: list[str] | None = None,
+                   precision: str = "f32", params: dict[str, tuple] | None = None,
+                   tile_pixels: int = DEFAULT_TILE, extra: dict[str, np.ndarray] | None = None,
+                   progress: Callable[[int, int], None] | None = None,
+                   rows: list[int] | None = None,
+                   uv_offset: tuple[int, int] | None = None) -> Iterator[tuple[int, int, int, int, dict[str, np.ndarray]]]:
+    """Evaluate tile by tile, yielding ``(x0, y0, w, h, {output: (h, w, channels) array})`` as each
+    tile is done, in :func:`tiles` order (rows first).  ``rows``: only the tiles whose top row is one
+    of these (strips, see :func:`strips`); a tile's pixels do not depend on which others are
+    evaluated.  Memory is that of one tile, whatever the image size.  ``uv_offset``: see
+    :func:`bake_inputs`."""
     dtype = PRECISIONS[precision]
     graph = expand_native(graph)
     names = list(outputs or graph.outputs)
@@ -166,7 +211,6 @@ def evaluate(graph: Graph, width: int, height: int, *, outputs: list[str] | None
     def domain_of(nid: int) -> tuple:
         return need.get(nid, ALL), when.get(nid, frozenset())
     keep = set(roots)
-    results = {n: np.zeros((height, width, graph.nodes[graph.outputs[n]].type.width), dtype=dtype) for n in names}
     ev = Eval(dtype, params=param_values(graph, params, dtype))
     # Constants and params do not vary per pixel: evaluate them once, outside the tile loop.
     uniform: dict[int, np.ndarray] = {}
@@ -175,12 +219,16 @@ def evaluate(graph: Graph, width: int, height: int, *, outputs: list[str] | None
     for n in order:
         is_uniform[n.id] = n.op not in varying_ops and all(is_uniform[a] for a in n.args)
     all_tiles = list(tiles(width, height, tile_pixels))
+    if rows is not None:
+        wanted = set(rows)
+        all_tiles = [t for t in all_tiles if t[1] in wanted]
+    outer = np.geterr()
     with np.errstate(all="ignore"):
         for n in order:
             if is_uniform[n.id]:
                 uniform[n.id] = eval_node(ev, graph, n, [uniform[a] for a in n.args])
         for t_index, (x0, y0, w, h) in enumerate(all_tiles):
-            ev.inputs = bake_inputs(x0, y0, w, h, width, height, dtype, extra)
+            ev.inputs = bake_inputs(x0, y0, w, h, width, height, dtype, extra, uv_offset)
             values: dict[int, np.ndarray] = dict(uniform)
             masks = _Masks(w * h)
             for pos, n in enumerate(order):
@@ -216,11 +264,14 @@ def evaluate(graph: Graph, width: int, height: int, *, outputs: list[str] | None
                 for a in dict.fromkeys(n.args):  # once each: `q * q` uses one value twice
                     if last_use.get(a) == pos and a not in keep and not is_uniform[a]:
                         del values[a]
+            tile_values = {}
             for name, nid in zip(names, roots):
                 width_c = graph.nodes[nid].type.width
                 shape = (w * h, width_c) if width_c > 1 else (w * h,)
                 v = np.broadcast_to(np.asarray(values[nid]), shape)
-                results[name][y0:y0 + h, x0:x0 + w, :] = v.reshape(h, w, width_c)
+                tile_values[name] = v.reshape(h, w, width_c)
+            del values
+            with np.errstate(**outer):  # the caller's own settings while it holds the tile
+                yield x0, y0, w, h, tile_values
             if progress:
                 progress(t_index + 1, len(all_tiles))
-    return results

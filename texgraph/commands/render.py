@@ -16,6 +16,13 @@ from ..params import Assignment, check_declared, overrides, parse_assignments
 from ..pipeline import compile_file, input_files
 from ..scene import render as scene_render
 from .shared import DERIVATIVES_OPTION, check_output_paths
+# The render command's streaming, cluster and UDIM machinery (docs/scale.md).
+import contextlib
+import os
+from ..commandline import EXIT_UNAVAILABLE
+from ..distributed import CONNECT_TIMEOUT, Cluster, ClusterError, local_strips, whole_strips
+from ..io import streaming
+from ..textures import udim as udim_module
 
 DEFAULT_TILE = 128  # cpu tiles of 128x128 pixels
 MAX_TILE = 16384  # a tile larger than the largest image is the whole image
@@ -98,10 +105,21 @@ def _plan(graphs: list[tuple[str, Graph]], out: str | None, out_dir: str | None,
               help="A scene's colour in PNG/TIFF: the OpenColorIO view of the 'sRGB - Display' "
                    "display  [default: the config's default view]")
 @DERIVATIVES_OPTION
+@click.option("--tiled", is_flag=True, help="EXR/TIFF: write a tiled file (tiles of --tile pixels) instead of scanlines.")
+@click.option("--udim", metavar="TILES|MESH",
+              help="Bake one image per UDIM tile, <stem>_<output>.<UDIM>.<ext>: tile numbers and ranges "
+                   "(1001-1004,1011) or a mesh (.obj) whose uv range picks the tiles; uv of tile 1001+u+10v "
+                   "runs over [u, u+1] x [v, v+1] (docs/scale.md).")
+@click.option("--scheduler", metavar="ADDRESS",
+              help="cpu: render the strips on the Dask cluster of this scheduler (tcp://HOST:PORT; docs/scale.md).")
+@click.option("--workers", type=int, default=None, metavar="N",
+              help="cpu: start a local Dask cluster of N worker processes and render on it.")
 @diagnosing
 def render(files: tuple[str, ...], out: str | None, out_dir: str | None, ext: str | None,
            outputs: tuple[str, ...], size: str, backend: str, precision: str, sets: tuple[str, ...],
-           tile: int | None, bits: str | None, half: bool, view: str | None, derivatives: str) -> int:
+           tile: int | None, bits: str | None, half: bool, view: str | None, derivatives: str,
+           tiled: bool = False, udim: str | None = None, scheduler: str | None = None,
+           workers: int | None = None) -> int:
     """Render the outputs of FILEs to images.
 
     With -o IMAGE and one output, that output goes to IMAGE. With several outputs (and no single
@@ -115,6 +133,15 @@ def render(files: tuple[str, ...], out: str | None, out_dir: str | None, ext: st
     vec2, vec3, vec4) are written raw; both are clamped to [0, 1]. In PNG and TIFF a vec2 gets a
     third channel B = 0. A scene's 'color' (scene-linear) goes through OpenColorIO's view
     transform for the sRGB display instead (--view picks the view).
+
+    Images are written as they render, a strip of tiles at a time, for every output at once, so
+    memory holds a strip of each, whatever --size (docs/scale.md); each file appears complete at
+    the end, or not at all. A size whose images cannot fit the disk, or an output folder that
+    cannot be written, is refused before anything renders.
+
+    --scheduler ADDRESS (a running 'dask scheduler') or --workers N (a local cluster) spread the
+    strips, and the files of a batch, over a Dask cluster; the images are the same, bit for bit.
+    A cluster that cannot be reached or used exits with status 2.
 
     On a terminal, stderr shows a progress bar while the cpu backend works through its tiles.
     With --backend gl and no OpenGL context, the exit status is 2 and the message says what to
@@ -132,6 +159,25 @@ def render(files: tuple[str, ...], out: str | None, out_dir: str | None, ext: st
         diags.extend(e.diagnostics)
     if view is not None and (problem := color.check_view(color.DISPLAY, view)):
         diags.append(Diagnostic(problem, None))
+    if (scheduler is not None or workers is not None) and not BACKENDS[backend].tiled:
+        diags.append(Diagnostic(f"--scheduler and --workers render with the interpreter; --backend {backend} "
+                                "renders on this machine", None, hint="use --backend cpu"))
+    if scheduler is not None and workers is not None:
+        diags.append(Diagnostic("give --scheduler ADDRESS (a running cluster) or --workers N (a local one), "
+                                "not both", None))
+    if workers is not None and not 1 <= workers <= 1024:
+        diags.append(Diagnostic(f"--workers {workers} is outside 1..1024", None))
+    if tiled and (ext == "png" or (out is not None and Path(out).suffix.lower() == ".png")):
+        diags.append(Diagnostic("--tiled is for EXR and TIFF files; PNG is written by scanlines", None))
+    udim_tiles: list[int] | None = None
+    if udim is not None:
+        if not BACKENDS[backend].tiled:
+            diags.append(Diagnostic(f"--udim bakes with the interpreter; --backend {backend} bakes uv [0, 1] only",
+                                    None, hint="use --backend cpu"))
+        try:
+            udim_tiles = udim_module.parse_tiles(udim)
+        except CompileError as e:
+            diags.extend(e.diagnostics)
     if diags:
         raise CompileError(diags)
     ext = ext or "png"
@@ -153,19 +199,67 @@ def render(files: tuple[str, ...], out: str | None, out_dir: str | None, ext: st
     if len(files) > 1 and not failed:  # with a file that failed, its params are unknown
         check_declared(assignments, [g for _, g in graphs])
     plans = _plan(graphs, out, out_dir, ext, bit_depth, half)
+    if udim_tiles is not None:
+        plans = [(f, graph, {(name, t): udim_module.tile_path(path, t) for name, path in dests.items()
+                             for t in udim_tiles}) for f, graph, dests in plans]
+    created = out_dir is not None and plans and not Path(out_dir).exists()
     if out_dir is not None and plans:
         try:
             Path(out_dir).mkdir(parents=True, exist_ok=True)
         except OSError as e:
             raise CompileError(Diagnostic(f"cannot create '{out_dir}': {e.strerror or e}", None)) from None
-    for f, graph, dests in plans:
-        try:
-            _render_one(f, graph, dests, w_h, backend, precision, tile, assignments, len(files) > 1,
-                        bit_depth, half, view)
-        except CompileError as e:
-            report(_placed(e.diagnostics, f))
-            failed = True
+    try:  # before anything renders: folders that cannot be written, images that cannot fit the disk
+        streaming.check_destinations([(path, graph.output_type(key[0] if isinstance(key, tuple) else key))
+                                      for _, graph, dests in plans for key, path in dests.items()],
+                                     *w_h, bit_depth, half)
+    except CompileError:
+        if created:
+            with contextlib.suppress(OSError):
+                Path(out_dir).rmdir()
+        raise
+    # The cluster, if any, is reached before anything is written; the files of a batch share its queue.
+    try:
+        cluster = Cluster(scheduler, workers, timeout=float(os.environ.get("TEXGRAPH_DASK_TIMEOUT", CONNECT_TIMEOUT))) \
+            if scheduler is not None or workers is not None else None
+    except ClusterError as e:
+        report([e.diagnostic])
+        return EXIT_UNAVAILABLE
+    renders = [(f, graph, {name: path for (name, t), path in dests.items() if t == u} if udim_tiles else dests, u)
+               for f, graph, dests in plans for u in (udim_tiles or [None])]
+    with cluster or contextlib.nullcontext():
+        jobs: dict[int, int] = {}
+        if cluster is not None:
+            for k, (f, graph, dests, u) in enumerate(renders):
+                try:
+                    jobs[k] = _queue_job(cluster, graph, w_h, precision, tile, assignments, len(files) > 1, u)
+                except CompileError as e:
+                    report(_placed(e.diagnostics, f))
+                    failed = True
+        for k, (f, graph, dests, u) in enumerate(renders):
+            if cluster is not None and k not in jobs:
+                continue
+            try:
+                _render_one(f, graph, dests, w_h, backend, precision, tile, assignments, len(files) > 1,
+                            bit_depth, half, view, tiled=tiled, udim=u,
+                            source=(cluster, jobs[k]) if cluster is not None else None)
+            except CompileError as e:
+                report(_placed(e.diagnostics, f))
+                failed = True
+            except ClusterError as e:
+                report([e.diagnostic])
+                return EXIT_UNAVAILABLE
     return EXIT_USER if failed else EXIT_OK
+
+
+def _queue_job(cluster: Cluster, graph: Graph, size: tuple[int, int], precision: str, tile: int | None,
+               assignments: list[Assignment], shared_sets: bool, udim: int | None) -> int:
+    """Put one render on the cluster's queue (the scene's mesh pass runs here, on the CPU)."""
+    values = overrides(graph, assignments, ignore_unknown=shared_sets)
+    w, h = size
+    side = tile or DEFAULT_TILE
+    with scene_render.mesh_inputs(graph, w, h, "cpu") as extra:
+        return cluster.job(graph, w, h, params=values, extra=extra, precision=precision, tile_pixels=side * side,
+                           uv_offset=udim_module.offset(udim) if udim is not None else None)
 
 
 def _placed(diags: list[Diagnostic], file: str) -> list[Diagnostic]:
@@ -179,18 +273,31 @@ def _placed(diags: list[Diagnostic], file: str) -> list[Diagnostic]:
 
 def _render_one(file: str, graph: Graph, dests: dict[str, Path], size: tuple[int, int], backend: str,
                 precision: str, tile: int | None, assignments: list[Assignment], shared_sets: bool,
-                bits: int | None, half: bool, view: str | None = None) -> None:
+                bits: int | None, half: bool, view: str | None = None, *, tiled: bool = False,
+                udim: int | None = None, source: tuple[Cluster, int] | None = None) -> None:
+    """Render ``graph`` and stream its outputs into ``dests`` (texgraph/io/streaming.py): strips
+    from this process, from the cluster's job ``source``, or (GL) cut from the whole images."""
     values = overrides(graph, assignments, ignore_unknown=shared_sets)
     w, h = size
     chosen = BACKENDS[backend]
-    with scene_render.mesh_inputs(graph, w, h, chosen.mesh_pass) as extra:
-        side = tile or DEFAULT_TILE
-        with progress_bar(Path(file).name) as progress:
-            pixels = chosen.render(graph, w, h, params=values, extra=extra, precision=precision,
-                                   tile_pixels=side * side, progress=progress)
-    for name, path in dests.items():
-        shown = (color.DISPLAY, view) if graph.scene is not None and name == "color" else None
-        images.write_image(path, pixels[name], graph.output_type(name), bits=bits, half=half, view=shown)
+    side = tile or DEFAULT_TILE
+    types = {name: (path, graph.output_type(name)) for name, path in dests.items()}
+    views = {name: (color.DISPLAY, view) for name in dests if graph.scene is not None and name == "color"}
+    label = Path(file).name if udim is None else f"{Path(file).name} {udim}"
+    with progress_bar(label) as progress, contextlib.ExitStack() as stack:
+        if source is not None:  # a cluster's job: its strips as the workers render them
+            strips = stack.enter_context(contextlib.closing(source[0].strips(source[1], progress)))
+        elif chosen.tiled:  # this process, tile by tile
+            extra = stack.enter_context(scene_render.mesh_inputs(graph, w, h, chosen.mesh_pass))
+            strips = local_strips(graph, w, h, params=values, extra=extra, precision=precision, tile_pixels=side * side,
+                                  progress=progress, uv_offset=udim_module.offset(udim) if udim is not None else None)
+        else:  # GL renders the whole image at once
+            with scene_render.mesh_inputs(graph, w, h, chosen.mesh_pass) as extra:
+                pixels = chosen.render(graph, w, h, params=values, extra=extra, precision=precision,
+                                       tile_pixels=side * side, progress=progress)
+            strips = whole_strips(pixels, side)
+        streaming.write_strips(types, w, h, strips, bits=bits, half=half, views=views, tile=side if tiled else None)
+    for path in dests.values():
         click.echo(f"wrote {path}", err=True)
 
 

@@ -140,3 +140,131 @@ def write_image(path: str | Path, pixels: np.ndarray, type: Type, *, bits: int |
     except OSError as e:
         raise CompileError(Diagnostic(f"cannot write '{path}': {e.strerror or e}", None)) from None
 
+
+
+def bytes_per_pixel(path: str | Path, type: Type, bits: int | None = None, half: bool = False) -> int:
+    """Bytes one pixel of an output of ``type`` takes in ``path``'s format before compression
+    (a vec2 gets a third channel in PNG and TIFF, see :func:`encode`): with the pixel count, the
+    most a written image can need, short of its header."""
+    fmt = file_format(path)
+    channels = 3 if type.width == 2 and fmt != "openexr" else type.width
+    per_channel = {"half": 2, "float": 4, "uint16": 2, "uint8": 1}[_pixel_type(fmt, bits, half)]
+    return channels * per_channel
+
+
+class StripWriter:
+    """One output's image file, written strip by strip as the strips are rendered: the same
+    encoding as :func:`write_image` (colour per strip through OpenColorIO, which is per pixel),
+    through OpenImageIO's scanline writes, so the file has the bytes :func:`write_image` gives the
+    whole image.  With ``tile`` (EXR and TIFF only) the file is tiled instead, ``tile`` pixels
+    square, and each strip (whole tiles high) is written as tiles.  Atomic as every write
+    (:mod:`texgraph.io.atomic`): use it as a context manager; the file appears, complete, when the
+    block ends without an exception, and nothing is left otherwise.  Failures raise
+    :class:`CompileError` saying which file."""
+
+    def __init__(self, path: str | Path, type: Type, width: int, height: int, *, bits: int | None = None,
+                 half: bool = False, view: tuple[str, str | None] | None = None, tile: int | None = None):
+        self.path, self.type, self.width, self.height = Path(path), type, width, height
+        self.fmt = file_format(path)
+        self.pixel_type = _pixel_type(self.fmt, bits, half)
+        self.view, self.tile = view, tile
+        if tile is not None and self.fmt == "png":
+            raise CompileError(Diagnostic(f"cannot write '{path}' tiled: PNG is written by scanlines", None,
+                                          hint="tiles are for .exr and .tif"))
+        self.rows_written = 0
+        self._atomic = None
+        self._out = None
+
+    def _fail(self, why: str) -> CompileError:
+        return CompileError(Diagnostic(f"cannot write '{self.path}': {why}", None))
+
+    def __enter__(self) -> "StripWriter":
+        import OpenImageIO as oiio  # here, not at the top: see the module's docstring
+
+        channels = 3 if self.type.width == 2 and self.fmt != "openexr" else self.type.width
+        _, names, space = encode(np.zeros((1, 1, self.type.width), np.float32), self.type, self.fmt, None)
+        if self.type.is_color and self.fmt != "openexr":
+            space = _interop_id(color.SRGB_ENCODED)
+        spec = oiio.ImageSpec(self.width, self.height, channels, self.pixel_type)
+        spec.channelnames = tuple(names)
+        spec.alpha_channel = 3 if channels == 4 else -1
+        spec.attribute("oiio:ColorSpace", space)
+        spec.attribute("oiio:UnassociatedAlpha", 1)
+        spec.attribute("DateTime", "")
+        if self.tile is not None:
+            spec.tile_width = spec.tile_height = self.tile
+            spec.tile_depth = 1
+        self._atomic = atomic_path(self.path)
+        try:
+            tmp = self._atomic.__enter__()
+        except OSError as e:
+            self._atomic = None
+            raise self._fail(e.strerror or str(e)) from None
+        out = oiio.ImageOutput.create(self.fmt)
+        if out is None or not out.open(str(tmp), spec):
+            why = (out.geterror() if out is not None else oiio.geterror()) or "the image writer failed"
+            self._abandon()
+            raise self._fail(why)
+        self._out = out
+        return self
+
+    def write(self, y0: int, pixels: np.ndarray) -> None:
+        """Write rows ``y0 .. y0 + len(pixels)`` (the next ones, top down) of ``(h, width, channels)``
+        float pixels."""
+        if y0 != self.rows_written:
+            raise ValueError(f"rows {y0}.. written out of order (next is {self.rows_written})")
+        data, _, _ = encode(pixels, self.type, self.fmt, self.view)
+        h = data.shape[0]
+        if self.tile is None:
+            ok = self._out.write_scanlines(y0, y0 + h, 0, data)
+        else:
+            ok = True
+            t = self.tile
+            for x0 in range(0, self.width, t):
+                block = np.zeros((t, t, data.shape[2]), np.float32)  # an edge tile is padded
+                part = data[:, x0:x0 + t]
+                for ty in range(0, h, t):
+                    piece = part[ty:ty + t]
+                    block[:] = 0
+                    block[:piece.shape[0], :piece.shape[1]] = piece
+                    ok = ok and self._out.write_tile(x0, y0 + ty, 0, block)
+        if not ok:
+            raise self._fail(self._out.geterror() or "the image writer failed")
+        self.rows_written += h
+
+    def _abandon(self) -> None:
+        if self._out is not None:
+            self._out.close()
+            self._out = None
+        if self._atomic is not None:
+            atomic, self._atomic = self._atomic, None
+            try:
+                raise _Abandoned()
+            except _Abandoned as e:
+                try:
+                    atomic.__exit__(type(e), e, e.__traceback__)
+                except _Abandoned:
+                    pass
+
+    def __exit__(self, kind, exc, tb) -> None:
+        if kind is not None:
+            self._abandon()
+            return
+        out, self._out = self._out, None
+        ok = out.close() if out is not None else True
+        if self.rows_written != self.height:
+            self._abandon()
+            raise self._fail(f"only {self.rows_written} of {self.height} rows were rendered")
+        if ok is False:
+            why = out.geterror() or "the image writer failed"
+            self._abandon()
+            raise self._fail(why)
+        atomic, self._atomic = self._atomic, None
+        try:
+            atomic.__exit__(None, None, None)
+        except OSError as e:
+            raise self._fail(e.strerror or str(e)) from None
+
+
+class _Abandoned(Exception):
+    """Thrown into the atomic write to make it remove its temporary file."""
