@@ -163,7 +163,7 @@ def _div_d(d, node, dargs):
 op("div", "div(a: T, b: T) -> T",
    "`a / b`, always in float. Division by zero is defined as 0 (as in OSL), on both backends.",
    numpy=_div, glsl="tg_div({a}, {b})", helpers=("div",), family=F,
-   error=P.relative(3),
+   error=P.div_error,
    derivative_doc=('`a / b`', '`(da − q·db)/b`, `q = a/b`', '`b = 0`: 0, as `a/0` is (no `b²` to overflow)'),
    hidden=True, derivative=_div_d)
 

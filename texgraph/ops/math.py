@@ -213,7 +213,7 @@ def _sqrt_d(d, node, dargs):
 
 op("sqrt", "sqrt(x: T) -> T", """Square root; `sqrt(x) = 0` for x < 0.""",
    numpy=lambda ev, x: np.sqrt(np.maximum(x, 0)), glsl="sqrt(max({x}, 0.0))", family=F,
-   error=P.relative(5),
+   error=P.sqrt_error,
    derivative_doc=('`sqrt(x)`', '`dx/(2√x)`', '`x ≤ 0`: 0 (finite at 0)'),
    derivative=_sqrt_d)
 op("exp", "exp(x: T) -> T", """`eˣ`; overflows to +inf past x ≈ 88.7 in float32, as IEEE says.""",

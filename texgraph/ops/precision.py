@@ -6,11 +6,16 @@ without one is bounded by its accuracy class (texgraph/crosscheck.py).  A rule s
 float64 implementation at the same arguments, and returns the two implementations' disagreement
 on those inputs (per pixel and component) and the pixels it flags.  The bounds come from the
 GLSL and Vulkan precision tables and from a derivation per op; docs/crosscheck.md gives them.
+
+The rules read their per-op constants (the error of GLSL's division, sine, exponential, ...) from
+the site's :class:`Precision`: :data:`SPEC`, what any conforming implementation may do (the
+default), or one measured on the renderer in use by the precision probe (texgraph/probe.py) times
+a safety factor (``crosscheck --calibrated``).  One set of rules serves both.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields
 from typing import Callable
 
 import numpy as np
@@ -27,6 +32,67 @@ ATAN_ULP = 4096  # Vulkan: atan, atan2
 NUMPY_ULP = 4  # numpy's float32 sin/cos/exp/log (SIMD) and libm tan/atan2/pow: at most 4 ulp
 
 
+@dataclass(frozen=True)
+class Precision:
+    """The per-op constants of the error model: how far GLSL's built-ins may be from the exact
+    result and how its compiler may reorder arithmetic.  :data:`SPEC` holds the specifications'
+    worst case; :meth:`texgraph.probe.Profile.precision` builds one from measurements.  Errors of
+    GLSL are given for GLSL alone; the rules add the interpreter's (``numpy_ulp``) themselves."""
+
+    kind: str = "spec"  # "spec" | "calibrated"
+    source: str = "GLSL 4.60 §4.7.1 and Vulkan's precision tables"
+    safety: float = 1.0  # the factor the measured errors were multiplied by (1 for the spec)
+    div_ulp: float = 2.5  # GLSL division, ulps of the quotient
+    sqrt_ulp: float = 4.5  # GLSL sqrt (1/inversesqrt), ulps
+    correctly_rounded: frozenset = frozenset()  # ops GLSL was measured to round correctly
+    sin_cos_abs: float = SIN_COS_ABS  # absolute, inside [-π, π]
+    sin_cos_reduction: float = 1.0  # outside [-π, π]: this many ε·|x| more (argument reduction)
+    tan_ulp: float = 2.5  # tan beyond what sin/cos carry into it: the division
+    exp_ulp: float = 3.0  # exp, exp2: (exp_ulp + exp_slope·|x|) ulps
+    exp_slope: float = 2.0
+    log_abs: float = LOG_ABS  # log, log2: absolute inside [0.5, 2]
+    log_ulp: float = 3.0  # log, log2: ulps outside [0.5, 2]
+    pow_ulp: float = 0.0  # pow measured beyond exp2(y·log2 x)'s inheritance
+    atan_ulp: float = ATAN_ULP  # atan, atan2
+    numpy_ulp: float = NUMPY_ULP  # the interpreter's float32 built-ins
+    input_ulp: float = 3.0  # uv = gl_FragCoord.xy / resolution and the seeds 1 / resolution
+    # Noise ops measured by the probe (NOISE_MEASURED): their GLSL's largest difference from the
+    # interpreter over the interpreter's own rounding; None (the spec): each side is allowed that.
+    noise_ratio: float | None = None
+    # The compiler (measured, or allowed by the spec): fused multiply-adds, reassociated sums and
+    # products, factored sums of products.  Where none may happen and + − × are correctly rounded,
+    # both sides compute the same float32 operations on the same inputs and agree exactly.
+    contracts: bool = True
+    reassociates: bool = True
+    factors: bool = True
+    exact_arith: bool = False  # + − × measured correctly rounded: charge only where code may move
+    profile: str | None = None  # the profile file, for reports
+
+    @property
+    def div_total(self) -> float:
+        """Division, both sides: ½ulp (numpy) + GLSL's; 0 where GLSL was measured correctly rounded."""
+        return 0.0 if "div" in self.correctly_rounded else 0.5 + self.div_ulp
+
+    @property
+    def sqrt_total(self) -> float:
+        return 0.0 if "sqrt" in self.correctly_rounded else 0.5 + self.sqrt_ulp
+
+    def describe(self) -> str:
+        """One line for reports: which bound, and from what."""
+        if self.kind == "spec":
+            return "specification bound (" + self.source + ")"
+        return f"calibrated bound ({self.source}, measured error × {self.safety:g})"
+
+    def to_json(self) -> dict:
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["correctly_rounded"] = sorted(self.correctly_rounded)
+        return out
+
+
+SPEC = Precision()
+NOISE_MEASURED = frozenset({"perlin", "value_noise", "turbulence", "fbm"})  # texgraph/probe.py's NOISE_PROBES
+
+
 @dataclass
 class Site:
     """One node as a rule sees it: arguments and result are the interpreter's float32 values
@@ -38,6 +104,11 @@ class Site:
     out: np.ndarray
     exact: np.ndarray
     deltas: list[np.ndarray]  # how far each argument may differ between the backends
+    precision: Precision = SPEC  # the per-op constants the rules read
+    # The ops that compute each argument and that use the result, seen through moves (swizzle,
+    # splat, construct, neg): where the compiler could fuse or reorder this op with them.
+    producers: tuple[frozenset, ...] = ()
+    consumers: frozenset = field(default_factory=frozenset)
 
 
 # A rule: the two implementations' disagreement on the site's inputs, and the pixels it flags.
@@ -51,11 +122,44 @@ def relative(ulps: float) -> Rule:
     return rule
 
 
+def div_error(s: Site):
+    """Division: ½ulp (numpy) + GLSL's 2.5 ulp (or the measured error; none where measured
+    correctly rounded: the same quotient on both sides)."""
+    return s.precision.div_total * EPS * np.abs(s.out), None
+
+
+def sqrt_error(s: Site):
+    """sqrt: ½ulp (numpy) + GLSL's 4.5 ulp (1/inversesqrt), or the measured error."""
+    return s.precision.sqrt_total * EPS * np.abs(s.out), None
+
+
+SUMS = frozenset({"add", "sub"})
+
+
+def _fed_by(s: Site, ops: frozenset | set) -> bool:
+    return any(p & ops for p in s.producers)
+
+
+def sum_may_move(s: Site) -> bool:
+    """Whether the compiler, as measured (or as the spec allows), may compute this sum otherwise
+    than as one correctly rounded addition of its two operands: reassociate it with a sum that
+    feeds it, fuse a product that feeds it, or factor two products."""
+    P = s.precision
+    if not P.exact_arith:
+        return True
+    muls = sum(1 for p in s.producers if "mul" in p)
+    return ((P.reassociates and _fed_by(s, SUMS)) or (P.contracts and muls > 0)
+            or (P.factors and muls == 2))
+
+
 def sum_error(s: Site):
     # ½ulp of the result per side; and GLSL may reassociate a sum without `precise` (Mesa turns
     # (a + c₁) + c₂ into a + (c₁ + c₂)), so a partial sum's rounding, up to ½ulp of the larger
-    # operand per side, may be made in another place.
+    # operand per side, may be made in another place.  Calibrated, on a renderer measured to round
+    # + − × correctly: nothing where no reordering is possible (both sides give the same bits).
     a, b = s.args
+    if not sum_may_move(s):
+        return np.zeros(()), None
     return EPS * (np.abs(s.out) + np.maximum(np.abs(a), np.abs(b))), None
 
 
@@ -94,7 +198,8 @@ def length_error(extra: float) -> Rule:
             return extra * EPS * np.abs(s.out), None
         # tg_length: m·|v/m|: the division (0.5 | 2.5 ulp), squaring and n-1 sums, sqrt
         # (0.5 | 4.5 ulp: GLSL's 1/inversesqrt) and the product by m: (9 + n/2) ulp both sides.
-        return (9 + n / 2 + extra) * EPS * np.abs(s.out), None
+        P = s.precision
+        return (P.div_total + P.sqrt_total + 1 + n / 2 + extra) * EPS * np.abs(s.out), None
     return rule
 
 
@@ -115,76 +220,93 @@ def cross_error(s: Site):
 def normalize_error(s: Site):
     # w = v/m, |w| as in length, w/|w|: (14 + n/2) ulp of each component, both sides.
     n = s.arg_types[0].width
-    return (14 + n / 2) * EPS * np.abs(s.out), None
+    P = s.precision
+    return (2 * P.div_total + P.sqrt_total + 3 + n / 2) * EPS * np.abs(s.out), None
 
 
-def sin_cos_gl(x: np.ndarray) -> np.ndarray:
+def sin_cos_gl(x: np.ndarray, P: Precision = SPEC) -> np.ndarray:
     """GLSL sin/cos error: Vulkan's 2⁻¹¹ inside [-π, π]; outside, the spec says nothing, and we
     assume one ulp of x for the argument reduction (x·(1/2π) and its fraction, as GPUs do)."""
-    return SIN_COS_ABS + np.where(np.abs(x) > math.pi, EPS * np.abs(x), 0.0)
+    return P.sin_cos_abs + np.where(np.abs(x) > math.pi, P.sin_cos_reduction * EPS * np.abs(x), 0.0)
 
 
 def sin_cos_error(s: Site):
-    return sin_cos_gl(s.args[0]) + NUMPY_ULP * EPS * np.abs(s.out), None
+    return sin_cos_gl(s.args[0], s.precision) + s.precision.numpy_ulp * EPS * np.abs(s.out), None
 
 
 def tan_error(s: Site):
     # GLSL: inherited from sin/cos with a 2.5-ulp division; near a pole (|cos| within the
     # sin/cos errors, or x within its Δ, of 0) the sign may flip: flagged, unbounded.
+    P = s.precision
     x = s.args[0]
-    e = sin_cos_gl(x)
+    e = sin_cos_gl(x, P)
     c = np.abs(np.cos(x))
     t = np.abs(s.out)
     pole = c <= 2 * e + s.deltas[0]  # cos moves by at most Δx when x does
     with np.errstate(all="ignore"):
-        gl_err = np.where(pole, np.inf, e * (1 + t) / np.where(pole, 1.0, c) + 2.5 * EPS * t)
-    return gl_err + NUMPY_ULP * EPS * t, any_component(pole, s.node.type)
+        gl_err = np.where(pole, np.inf, e * (1 + t) / np.where(pole, 1.0, c) + P.tan_ulp * EPS * t)
+    return gl_err + P.numpy_ulp * EPS * t, any_component(pole, s.node.type)
 
 
 def exp_error(s: Site):
-    return (3 + 2 * np.abs(s.args[0]) + NUMPY_ULP) * EPS * np.abs(s.out), None
+    P = s.precision
+    return (P.exp_ulp + P.exp_slope * np.abs(s.args[0]) + P.numpy_ulp) * EPS * np.abs(s.out), None
 
 
 def log_error(s: Site):
+    P = s.precision
     x = np.maximum(s.args[0], FLT_MIN)
     inside = (x >= 0.5) & (x <= 2.0)
-    gl_err = np.where(inside, LOG_ABS, 3 * EPS * np.abs(s.out))
-    return gl_err + NUMPY_ULP * EPS * np.abs(s.out), None
+    gl_err = np.where(inside, P.log_abs, P.log_ulp * EPS * np.abs(s.out))
+    return gl_err + P.numpy_ulp * EPS * np.abs(s.out), None
 
 
 def pow_error(s: Site):
     # GLSL: inherited from exp2(y·log2|x|): log2's error (3 ulp, or 2⁻²¹ inside [0.5, 2]) times
     # |y|, ½ulp on the product z, then exp2's (3 + 2|z|) ulp and its slope ln 2 · out.
+    P = s.precision
     x, y = np.broadcast_arrays(*s.args)
     ax = np.abs(x)
     with np.errstate(all="ignore"):
         lg = np.where(ax > 0, np.log2(np.where(ax > 0, ax, 1.0)), 0.0)
-    e_lg = np.where((ax >= 0.5) & (ax <= 2.0), LOG_ABS, 3 * EPS * np.abs(lg))
+    e_lg = np.where((ax >= 0.5) & (ax <= 2.0), P.log_abs, P.log_ulp * EPS * np.abs(lg))
     z = np.abs(y * lg)
     e_z = np.abs(y) * e_lg + 0.5 * EPS * z
     out = np.abs(s.out)
-    return out * (math.log(2) * e_z + (3 + 2 * z + NUMPY_ULP) * EPS), None
+    return out * (math.log(2) * e_z + (P.exp_ulp + P.exp_slope * z + P.pow_ulp + P.numpy_ulp) * EPS), None
 
 
 def atan2_error(s: Site):
-    return (ATAN_ULP + NUMPY_ULP) * EPS * np.abs(s.out), None
+    return (s.precision.atan_ulp + s.precision.numpy_ulp) * EPS * np.abs(s.out), None
 
 
 # ---- mapping ops (texgraph/ops/mapping.py; docs/mapping.md derives each bound)
-def half_quotient(c: np.ndarray) -> np.ndarray:
+def half_quotient(c: np.ndarray, P: Precision = SPEC) -> np.ndarray:
     # ½(c + 1) with c a quotient: ½ + 2.5 ulp on c, ½ulp per side on c + 1, the halving exact.
-    return EPS * (3 * np.abs(c) + np.abs(c + 1))
+    return EPS * (P.div_total * np.abs(c) + np.abs(c + 1))
 
 
 def cube_face_error(s: Site):
-    st = half_quotient(2 * s.out[..., :2] - 1)
+    st = half_quotient(2 * s.out[..., :2] - 1, s.precision)
     return np.concatenate([st, np.zeros_like(s.out[..., 2:])], axis=-1), None  # the face: the same choice
+
+
+def mul_may_move(s: Site) -> bool:
+    """Whether the compiler may compute this product otherwise than as one correctly rounded
+    multiplication: reassociate it with a product that feeds it, or fuse it into a sum it feeds."""
+    P = s.precision
+    if not P.exact_arith:
+        return True
+    return (P.reassociates and _fed_by(s, {"mul", "div"})) or (P.contracts and bool(s.consumers & SUMS))
 
 
 def mul_error(s: Site):
     # ½ulp each side, + ½ulp where GLSL fuses it into an add (fma); none where the product of the
     # two float32 values is itself a float32 (a power-of-two scale, small integers): then every
-    # correctly rounded multiply, and an fma, give it exactly.
+    # correctly rounded multiply, and an fma, give it exactly.  Calibrated, none either where no
+    # fusion or reordering is possible on a renderer measured to round × correctly.
+    if not mul_may_move(s):
+        return np.zeros(()), None
     return np.where(s.exact == s.out, 0.0, 1.5 * EPS * np.abs(s.out)), None
 
 
@@ -201,6 +323,12 @@ def any_component(mask: np.ndarray, t: Type) -> np.ndarray:
     return mask.any(axis=-1) if t.width > 1 and mask.ndim >= 1 else mask
 
 
+def input_ulps(name: str, P: Precision = SPEC) -> float:
+    """How many ulps of its value the built-in input ``name`` may differ by (KeyError: no model)."""
+    ulps = INPUT_ERROR[name]
+    return P.input_ulp if ulps == 3.0 else ulps
+
+
 # Built-in inputs: what GLSL's main computes them with (uv = gl_FragCoord.xy / resolution, and
 # the derivative seeds 1 / resolution: a 2.5-ulp division, against the interpreter's correctly
 # rounded one).
@@ -212,3 +340,31 @@ INPUT_ERROR: dict[str, float] = {"uv": 3.0, "position": 3.0, "uv_dx": 3.0, "uv_d
                                  # the mesh pass's records reach both backends as the same float32
                                  # texels (texelFetch of an RGBA32F texture is exact)
                                  **{name: 0.0 for name in MESH_INPUTS}}
+
+
+# ---- noise ops (texgraph/ops/noise.py)
+U24 = 2.0**-24  # the unit roundoff of float32
+
+
+def gradient_noise_error(s: Site):
+    # gradient_noise is perlin's arithmetic on a hashed lattice: the cell ⌊p⌋, the fraction
+    # p − ⌊p⌋ and the pcg3d hash are exact on both sides (the same corners, offsets and gradient
+    # bits), so only the float arithmetic differs.  Its first-order bound is perlin's: the fade
+    # s = f³(f(6f − 15) + 10) within 43u, times the spread of the corner terms (≤ 4), at each of the
+    # three lerp levels, plus the lerps' own rounding: 550u per side, whatever a compiler fuses or
+    # reorders (each form is the same operations rounded in other places, within the same
+    # magnitudes).  Measured: 27u.  On a lattice plane of z both sides skip the upper corners where
+    # their fade is 0; where one side's fade is a flushed denormal and the other's is not, the
+    # values differ by 4·s < 2⁻¹²⁰.
+    return np.full(np.shape(s.out), 2 * 550 * U24), None
+
+
+def gradient_noise_gradient_error(s: Site):
+    # ∇gradient_noise, component by component, per side (u = 2⁻²⁴): the corners' directions are
+    # exact (components in {−1, 0, 1}) and their terms within 2u.  Each lerp level adds the fade's
+    # error (43u) times the spread of what it blends (≤ 2 on the first level, ≤ 2·8.5 after the
+    # slope terms, |∂n/∂xᵢ| ≤ 1.875·4 + 1), ≤ 731u a level, and the slope term of its own axis,
+    # s′·Δn with s′ = 30f²(f − 1)² ≤ 1.875 within 5u relative and Δn ≤ 4 within twice the values'
+    # error (≤ 180u after one level, 360u after two): ≤ 1.875·724u + 4·9.4u ≈ 1400u.  Over three
+    # levels 3·731u + 1400u + the sums' rounding is under 4000u per side.  Measured: 91u.
+    return np.full(np.shape(s.out), 2 * 4000 * U24), None
