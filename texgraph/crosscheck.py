@@ -15,12 +15,18 @@ ops without one, from its accuracy class.  A pixel whose arguments lie within Δ
 step, a comparison, a select) is *flagged*: there the two backends may legitimately round to
 opposite sides.  A check passes when every unflagged pixel is within its tolerance and at most
 :data:`ALLOWED_FRACTION` of all pixels exceed theirs.
+
+The rules' per-op constants come from a :class:`~texgraph.ops.precision.Precision`: the
+specifications' worst case by default, or (``--calibrated``, ``--profile FILE``) the errors the
+precision probe measured on the renderer in use (texgraph/probe.py) times a safety factor.
 """
 from __future__ import annotations
 
 import functools
 import json
 import math
+import dataclasses
+from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
@@ -36,7 +42,9 @@ from .commandline import (EXIT_OK, diagnosing, emit, nothing_to_render, parse_si
 from .diagnostics import CompileError, Diagnostic
 from .io import images
 from .ir import Graph, Node
-from .ops.precision import EPS, FLT_MIN, INPUT_ERROR, Rule, Site, any_component
+from . import probe
+from .ops.precision import (EPS, FLT_MIN, INPUT_ERROR, NOISE_MEASURED, SPEC, Precision, Rule, Site, any_component,
+                             input_ulps)
 from .ops.registry import get
 from .params import overrides, parse_assignments
 from .passes.domains import schedule
@@ -107,6 +115,59 @@ def _noise_floor(*values: np.ndarray) -> np.ndarray:
 
 # Ops that move values without arithmetic: both backends give the very bits they were given.
 MOVES = frozenset({"select", "select_lt", "swizzle", "construct", "splat", "neg", "effect", "region"})
+# Moves a compiler sees through when it fuses or reorders arithmetic (a swizzle of a sum is a sum).
+THROUGH = frozenset({"swizzle", "construct", "splat", "neg"})
+
+# Noise ops that split their point p into a lattice cell and a fraction: ⌊p⌋ and p − ⌊p⌋ are exact
+# in float32 at every magnitude, and so are the lattice hash and the cell index of the integer
+# ⌊p⌋, so both backends start from the same cell and the same fraction (whose fade is then the
+# same float32 arithmetic, bounded by the op's own rounding): the point needs no perturbation of
+# its own.  Ops that first scale the point (the octaves) need none where every scale is a power
+# of two, since then each octave's point is exact: the first tuple names those arguments
+# (turbulence's frequency, its lacunarity being 2; fbm's lacunarity; noise_octaves' frequency and
+# lacunarity).  The second names arguments that scale an octave's amplitude (1/f, gainⁱ), exact
+# where they are powers of two: they too need no perturbation there.
+LATTICE_POINT: dict[str, tuple[tuple[int, ...], tuple[int, ...]]] = {
+    "perlin": ((), ()), "value_noise": ((), ()), "cell_noise": ((), ()), "perlin_gradient": ((), ()),
+    "value_noise_gradient": ((), ()), "turbulence": ((1,), ()), "fbm": ((1,), (2,)),
+    "noise_octaves": ((2, 4), (3, 5))}
+
+
+def _power_of_two(x: np.ndarray) -> np.ndarray:
+    """Per element: x is 0 or ±2^k (a scale by it is exact)."""
+    with np.errstate(all="ignore"):
+        mantissa, _ = np.frexp(np.asarray(x, dtype=np.float64))
+    return (np.abs(mantissa) == 0.5) | (np.asarray(x) == 0)
+
+
+def _links(graph: Graph, order: list[Node]) -> tuple[dict[int, tuple[frozenset, ...]], dict[int, frozenset]]:
+    """Per node: the ops computing each argument and the ops using its result, seen through
+    :data:`THROUGH` moves (what a compiler could fuse or reorder the node with)."""
+    users: dict[int, list[Node]] = defaultdict(list)
+    for n in order:
+        for a in dict.fromkeys(n.args):
+            users[a].append(n)
+    made: dict[int, frozenset] = {}
+
+    def maker(nid: int) -> frozenset:
+        if nid not in made:
+            node = graph.nodes[nid]
+            made[nid] = (frozenset().union(*(maker(a) for a in node.args)) if node.op in THROUGH
+                         else frozenset({node.op}))
+        return made[nid]
+
+    used: dict[int, frozenset] = {}
+
+    def user(nid: int) -> frozenset:
+        if nid not in used:
+            ops: set[str] = set()
+            for u in users.get(nid, ()):
+                ops |= user(u.id) if u.op in THROUGH else {u.op}
+            used[nid] = frozenset(ops)
+        return used[nid]
+
+    producers = {n.id: tuple(maker(a) for a in n.args) for n in order}
+    return producers, {n.id: user(n.id) for n in order}
 
 
 def _apart(a: np.ndarray, b: np.ndarray, deltas: list[np.ndarray], t: Type) -> np.ndarray:
@@ -165,8 +226,11 @@ def _inherited_flags(node: Node, args: list["_Value"], args64: list, pixels: int
 class _Analysis:
     """Δ and flags for every node of one tile."""
 
-    def __init__(self, graph: Graph, ev32: interp.Eval, ev64: interp.Eval, pixels: int):
+    def __init__(self, graph: Graph, ev32: interp.Eval, ev64: interp.Eval, pixels: int,
+                 precision: Precision = SPEC, links: tuple[dict, dict] | None = None):
         self.graph, self.ev32, self.ev64, self.pixels = graph, ev32, ev64, pixels
+        self.precision = precision
+        self.producers, self.consumers = links if links is not None else ({}, {})
 
     def source(self, node: Node, v: np.ndarray) -> _Value:
         zero_flags = np.zeros(self.pixels, dtype=bool)
@@ -174,7 +238,7 @@ class _Analysis:
             name = node.attr("name")
             if name not in INPUT_ERROR:
                 raise LookupError(f"crosscheck has no error model for the input '{name}' (add it to INPUT_ERROR)")
-            delta = INPUT_ERROR[name] * EPS * np.abs(v.astype(np.float64))
+            delta = input_ulps(name, self.precision) * EPS * np.abs(v.astype(np.float64))
         else:  # const and param: the same float32 value on both sides
             delta = np.zeros(np.shape(v))
         return _Value(v, np.broadcast_to(delta, _pixel_shape(node.type, self.pixels)), zero_flags)
@@ -191,7 +255,8 @@ class _Analysis:
         with np.errstate(all="ignore"):
             exact = np.asarray(interp.eval_node(self.ev64, g, node, args64))
         out = np.asarray(v).astype(np.float64) if node.type.base == "f" else np.asarray(v)
-        site = Site(node, args64, types, out, exact, [a.delta for a in args])
+        site = Site(node, args64, types, out, exact, [a.delta for a in args], self.precision,
+                    self.producers.get(node.id, ()), self.consumers.get(node.id, frozenset()))
         rule = opdef.error
         if opdef.accuracy == "transcendental" and rule is None:
             raise LookupError(f"the transcendental op '{node.op}' has no precision rule (give its entry "
@@ -205,10 +270,18 @@ class _Analysis:
         delta = np.zeros(_pixel_shape(node.type, self.pixels))
         # How far the op moves when each argument component moves by its Δ (and, for ops
         # without a rule, by the backward error of their own float32 arithmetic).
+        lattice = LATTICE_POINT.get(node.op)
         for i, (a, t) in enumerate(zip(args, types)):
             shift = np.asarray(a.delta, dtype=np.float64)
             if generic and t.base == "f":
-                shift = shift + OWN_PERTURBATION * EPS * np.abs(np.broadcast_to(args64[i], shift.shape))
+                own = OWN_PERTURBATION * EPS * np.abs(np.broadcast_to(args64[i], shift.shape))
+                if lattice is not None and (i == 0 or i in lattice[0] + lattice[1]):
+                    # the point, exact where every scale of it is; a scale, where it is itself
+                    scaled_exactly = np.ones(self.pixels, dtype=bool)
+                    for j in (lattice[0] if i == 0 else (i,)):
+                        scaled_exactly &= np.broadcast_to(_power_of_two(args64[j]), (self.pixels,))
+                    own = np.where(scaled_exactly[:, None] if own.ndim > 1 else scaled_exactly, 0.0, own)
+                shift = shift + own
             if not np.any(shift > 0):
                 continue
             for c in range(t.width):
@@ -284,7 +357,16 @@ class _Analysis:
         # own rounding is the interpreter's, measured over the tile.
         err = np.abs(site.out - site.exact)
         finite = err[np.isfinite(err)]
-        return np.full(np.shape(site.out), 2 * float(finite.max()) if finite.size else 0.0), None
+        m = float(finite.max()) if finite.size else 0.0
+        P = site.precision
+        if P.noise_ratio is not None and site.node.op in NOISE_MEASURED:
+            # Calibrated: the probe's measured disagreement of this noise's GLSL with the
+            # interpreter, relative to the interpreter's rounding (times the safety factor), and an
+            # ulp of the result per side for a last operation reordered in its context.
+            values = np.abs(site.out[np.isfinite(site.out)])
+            top = float(values.max()) if values.size else 0.0
+            return np.full(np.shape(site.out), min(2.0, P.noise_ratio) * m + 2 * EPS * top), None
+        return np.full(np.shape(site.out), 2 * m), None
 
 
 @dataclass
@@ -296,11 +378,14 @@ class Bounds:
 
 
 def tolerance(graph: Graph, width: int, height: int, params: dict[str, tuple] | None = None,
-              tile_pixels: int = ANALYSIS_TILE, extra: dict[str, np.ndarray] | None = None) -> Bounds:
-    """The per-pixel bound on |interpreter − GLSL| of every output, and where it is flagged."""
+              tile_pixels: int = ANALYSIS_TILE, extra: dict[str, np.ndarray] | None = None,
+              precision: Precision = SPEC) -> Bounds:
+    """The per-pixel bound on |interpreter − GLSL| of every output, and where it is flagged;
+    ``precision``: the per-op constants (the specifications' by default, or a measured profile's)."""
     names = list(graph.outputs)
     roots = [graph.outputs[n] for n in names]
     order, last_use = schedule(graph, roots)
+    links = _links(graph, order)
     tol = {n: np.zeros((height, width, graph.output_type(n).width)) for n in names}
     flags = {n: np.zeros((height, width), dtype=bool) for n in names}
     p32 = interp.param_values(graph, params, np.float32)
@@ -308,7 +393,7 @@ def tolerance(graph: Graph, width: int, height: int, params: dict[str, tuple] | 
         ev32 = interp.Eval(np.float32, inputs=interp.bake_inputs(x0, y0, w, h, width, height, np.float32, extra),
                            params=p32)
         ev64 = interp.Eval(np.float64, inputs=ev32.inputs, params=p32)
-        analysis = _Analysis(graph, ev32, ev64, w * h)
+        analysis = _Analysis(graph, ev32, ev64, w * h, precision, links)
         values: dict[int, _Value] = {}
         with np.errstate(all="ignore"):
             for pos, n in enumerate(order):
@@ -364,15 +449,22 @@ class Report:
     renderer: str
     width: int
     height: int
+    bound: Precision = SPEC  # the per-op constants the tolerance was derived with
 
     @property
     def passed(self) -> bool:
         return all(o.passed for o in self.outputs)
 
+    def bound_json(self) -> dict:
+        """Which bound the tolerance is: ``spec`` or ``calibrated`` (with its profile and factor)."""
+        b = self.bound
+        return {"kind": b.kind, "description": b.describe(), "safety": b.safety, "profile": b.profile}
+
     def to_json(self) -> dict:
         """The object ``texgraph crosscheck --json`` prints."""
         return {"pass": self.passed, "backends": [REFERENCE.name, CHECKED.name], "renderer": self.renderer,
-                "size": [self.width, self.height], "outputs": [o.to_json() for o in self.outputs]}
+                "size": [self.width, self.height], "bound": self.bound_json(),
+                "outputs": [o.to_json() for o in self.outputs]}
 
 
 def _difference(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -413,12 +505,16 @@ STEPS = 5  # the mesh pass, three renders and the bounds: what ``progress`` coun
 
 
 def crosscheck(graph: Graph, width: int, height: int, params: dict[str, tuple] | None = None,
-               progress: Callable[[int, int], None] | None = None) -> Report:
+               progress: Callable[[int, int], None] | None = None, precision: Precision = SPEC,
+               gpu: dict[str, np.ndarray] | None = None) -> Report:
     """Render every output of ``graph`` with the interpreter (float32), the GL runner and the
     float64 interpreter, and compare the first two against the derived per-pixel tolerance.
     ``params`` are validated overrides (see :func:`texgraph.params.overrides`).  A scene's mesh
     pass runs once, on the CPU, and both backends shade its records (the mesh passes themselves
-    are compared in tests/test_mesh.py).  ``progress(done, STEPS)`` is called after each step."""
+    are compared in tests/test_mesh.py).  ``progress(done, STEPS)`` is called after each step.
+    ``precision``: the error model's per-op constants (:data:`~texgraph.ops.precision.SPEC`, or
+    :func:`calibrated`'s).  ``gpu``: the GL images, when already rendered (by a modified shader,
+    as benchmarks/gate_sensitivity.py does)."""
     step = iter(range(1, STEPS + 1))
 
     def done() -> None:
@@ -431,12 +527,45 @@ def crosscheck(graph: Graph, width: int, height: int, params: dict[str, tuple] |
     done()
     ref = REFERENCE.render(graph, width, height, params=params, extra=extra, precision="f64")
     done()
-    gpu = CHECKED.render(graph, width, height, params=params, extra=extra)
+    if gpu is None:
+        gpu = CHECKED.render(graph, width, height, params=params, extra=extra)
     done()
-    bounds = tolerance(graph, width, height, params, extra=extra)
+    bounds = tolerance(graph, width, height, params, extra=extra, precision=precision)
     done()
     outputs = [compare(n, cpu[n], gpu[n], ref[n], bounds.tolerance[n], bounds.flagged[n]) for n in graph.outputs]
-    return Report(outputs, CHECKED.renderer(), width, height)
+    return Report(outputs, CHECKED.renderer(), width, height, precision)
+
+
+def calibrated(profile_file: str | Path | None = None, refresh: bool = False,
+               safety: float = probe.SAFETY) -> tuple[Precision, list[str]]:
+    """The calibrated error model and any warnings: from the profile in ``profile_file``, or the
+    cached profile of the renderer in use (measured now when missing, unusable, of another driver,
+    or with ``refresh``; with ``refresh`` and a file, the new measurement is written there).
+    A file that is not a usable profile is a :class:`CompileError` (a mistake on the command line)."""
+    warnings: list[str] = []
+    if profile_file is None:
+        prof, path = probe.current(refresh=refresh)
+    elif refresh:
+        prof, path = probe.measure(), Path(profile_file)
+        try:
+            probe.save(prof, path)
+        except OSError as e:
+            raise CompileError(Diagnostic(f"cannot write the profile {profile_file}: {e.strerror or e}", None)) from None
+    else:
+        path = Path(profile_file)
+        try:
+            prof = probe.load(path)
+        except (OSError, probe.ProfileError) as e:
+            why = e.strerror if isinstance(e, OSError) and e.strerror else str(e)
+            raise CompileError(Diagnostic(f"cannot use the precision profile {profile_file}: {why}", None,
+                                          hint="run 'texgraph crosscheck --probe --profile FILE' to measure one")) from None
+        here = probe.driver()
+        if not prof.matches(here):
+            warnings.append(f"the profile {profile_file} was measured on {prof.driver['renderer']} "
+                            f"({prof.driver['version']}, numpy {prof.numpy}), not on the renderer in use, "
+                            f"{here['renderer']} ({here['version']}, numpy {np.__version__})")
+    precision = prof.precision(safety)
+    return dataclasses.replace(precision, profile=str(path) if path else None), warnings
 
 
 # =============================================================================== heatmap
@@ -464,7 +593,8 @@ def write_heatmap(path: str, report: Report) -> None:
 
 # =============================================================================== command line
 def _text_report(report: Report) -> str:
-    lines = [f"crosscheck {report.width}x{report.height}: {REFERENCE.name} (float32) vs {CHECKED.name} ({report.renderer})"]
+    lines = [f"crosscheck {report.width}x{report.height}: {REFERENCE.name} (float32) vs {CHECKED.name} ({report.renderer}); "
+             f"bound: {report.bound.describe()}" + (f", {report.bound.profile}" if report.bound.profile else "")]
     for o in report.outputs:
         if o.flagged_fraction >= 1:  # no steady pixel: there is no worst ratio to give
             worst = "every pixel flagged"
@@ -487,15 +617,26 @@ def _text_report(report: Report) -> str:
 @click.option("--progress/--no-progress", default=None,
               help="Show the steps on stderr  [default: when stderr is a terminal]")
 @set_option()
+@click.option("--calibrated", is_flag=True,
+              help="Bound each op by the error measured on this renderer (its cached precision profile, "
+                   "measured when missing) times the safety factor, instead of the specifications' worst case.")
+@click.option("--profile", "profile_file", metavar="FILE", type=click.Path(dir_okay=False),
+              help="Use the precision profile in FILE (implies --calibrated); with --probe, write it there.")
+@click.option("--probe", "refresh", is_flag=True,
+              help="Measure this renderer's precision now, replacing the cached profile (implies --calibrated).")
+@click.option("--safety", type=click.FloatRange(min=1.0), default=probe.SAFETY, show_default=True,
+              help="The calibrated bound: each measured error times this.")
 @click.pass_context
 def crosscheck_command(ctx: click.Context, file: str, size: str, as_json: bool, heatmap_path: str | None,
-                       progress: bool | None, sets: tuple[str, ...]) -> None:
+                       progress: bool | None, sets: tuple[str, ...], calibrated: bool, profile_file: str | None,
+                       refresh: bool, safety: float) -> None:
     """Render FILE with the interpreter and with GLSL, compare every output pixel by pixel.
 
     Exit status 0 when every output is within its tolerance (docs/crosscheck.md), 3 when one is
     not, 1 for a mistake in the input or the command line, 2 without an OpenGL context.
     """
-    ctx.exit(_crosscheck_file(file, size, as_json, heatmap_path, progress, sets))
+    mode = (calibrated or profile_file is not None or refresh, profile_file, refresh, safety)
+    ctx.exit(_crosscheck_file(file, size, as_json, heatmap_path, progress, sets, mode))
 
 
 def _json_failure(fn: Callable[..., int]) -> Callable[..., int]:
@@ -517,7 +658,7 @@ def _json_failure(fn: Callable[..., int]) -> Callable[..., int]:
 @diagnosing
 @_json_failure
 def _crosscheck_file(file: str, size: str, as_json: bool, heatmap_path: str | None, progress: bool | None,
-                     sets: tuple[str, ...]) -> int:
+                     sets: tuple[str, ...], mode: tuple = (False, None, False, probe.SAFETY)) -> int:
     w, h = parse_size(size)
     assignments = parse_assignments(sets)
     graph = compile_file(file).graph
@@ -525,8 +666,13 @@ def _crosscheck_file(file: str, size: str, as_json: bool, heatmap_path: str | No
     values = overrides(graph, assignments)
     if heatmap_path:
         images.check_depth(heatmap_path, None, False)  # an unsupported format is reported before rendering
+    use_profile, profile_file, refresh, safety = mode
+    precision = SPEC
+    if use_profile:
+        precision, warnings = calibrated(profile_file, refresh, safety)
+        report_diagnostics([Diagnostic(w_, None, severity="warning") for w_ in warnings])
     with progress_bar(f"crosscheck {Path(file).name}", force=bool(progress)) as update:
-        report = crosscheck(graph, w, h, values, progress=None if progress is False else update)
+        report = crosscheck(graph, w, h, values, progress=None if progress is False else update, precision=precision)
     if heatmap_path:
         write_heatmap(heatmap_path, report)
     if as_json:
