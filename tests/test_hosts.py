@@ -119,3 +119,54 @@ def test_webgl2_host(case, bundles, references, page):
         pixels[output] = np.ascontiguousarray(rows[:, :, :graph.output_type(output).width])
     _check(case, graph, pixels, references)
     assert "drew" in page.text_content("#status")
+
+
+INCOMPLETE = """([minFilter, maxLevel]) => {
+  const gl = document.createElement('canvas').getContext('webgl2');
+  gl.getExtension('EXT_color_buffer_float');
+  const compile = (type, src) => { const s = gl.createShader(type); gl.shaderSource(s, src); gl.compileShader(s); return s; };
+  const p = gl.createProgram();
+  gl.attachShader(p, compile(gl.VERTEX_SHADER, `#version 300 es
+    void main() { gl_Position = vec4(vec2[3](vec2(-1, -1), vec2(3, -1), vec2(-1, 3))[gl_VertexID], 0, 1); }`));
+  gl.attachShader(p, compile(gl.FRAGMENT_SHADER, `#version 300 es
+    precision highp float; uniform highp sampler2D t; out vec4 o;
+    void main() { o = texelFetch(t, ivec2(0), 0); }`));
+  gl.linkProgram(p);
+  const tex = gl.createTexture();
+  gl.bindTexture(gl.TEXTURE_2D, tex);
+  gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA32F, 2, 2, 0, gl.RGBA, gl.FLOAT, new Float32Array(16).fill(0.5));
+  if (minFilter) {
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl[minFilter]);
+    gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.NEAREST);
+  }
+  if (maxLevel !== null) gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAX_LEVEL, maxLevel);
+  const target = gl.createTexture();
+  gl.bindTexture(gl.TEXTURE_2D, target);
+  gl.texStorage2D(gl.TEXTURE_2D, 1, gl.RGBA32F, 1, 1);
+  const fbo = gl.createFramebuffer();
+  gl.bindFramebuffer(gl.FRAMEBUFFER, fbo);
+  gl.framebufferTexture2D(gl.FRAMEBUFFER, gl.COLOR_ATTACHMENT0, gl.TEXTURE_2D, target, 0);
+  gl.viewport(0, 0, 1, 1);
+  gl.useProgram(p);
+  gl.activeTexture(gl.TEXTURE0);
+  gl.bindTexture(gl.TEXTURE_2D, tex);
+  gl.bindVertexArray(gl.createVertexArray());
+  gl.drawArrays(gl.TRIANGLES, 0, 3);
+  const out = new Float32Array(4);
+  gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.FLOAT, out);
+  return [Array.from(out), gl.getError()];
+}"""
+
+
+@pytest.mark.parametrize("state, expected", [
+    ((None, None), 0.0),                        # GL's defaults: an incomplete float texture
+    (("NEAREST_MIPMAP_NEAREST", None), 0.0),    # one level given, max level left at 1000
+    (("NEAREST_MIPMAP_NEAREST", 0), 0.5),       # the manifest's state for one level
+    (("NEAREST", None), 0.5),
+])
+def test_why_the_manifest_gives_the_sampler_state(page, state, expected):
+    """What the issue found: texelFetch of an RGBA32F texture that is incomplete reads 0, with no
+    GL error; the manifest's state makes it complete."""
+    values, error = page.evaluate(INCOMPLETE, list(state))
+    assert error == 0
+    assert values[:3] == [expected] * 3
