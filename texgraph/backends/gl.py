@@ -1,5 +1,7 @@
 """The GL runner: compiles the standalone glsl330 shader with moderngl on a headless EGL context
-(a GPU, or Mesa's llvmpipe on a plain CPU machine) and reads the outputs back from float targets."""
+(a GPU, or Mesa's llvmpipe on a plain CPU machine) and reads the outputs back from float targets.
+Linked programs are kept between runs as program binaries where the driver offers them
+(:mod:`.programcache`), so a second render of an unchanged graph skips compiling and linking."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -11,7 +13,7 @@ from ..glsl import names
 from ..inputs import MESH_INPUTS
 from ..ir import Graph
 from ..passes import effects
-from . import gltextures as texgl
+from . import gltextures as texgl, programcache
 from .glcontext import INSTALL_HINT, MAX_SIZE, VERTEX, GLUnavailable, context, renderer
 from .glsl import DIALECTS, Emitter, gbuffer_sampler, generate
 
@@ -28,10 +30,11 @@ def _build(graph: Graph) -> _Program:
     ctx = context()
     code = generate(graph, "glsl330", standalone=True).code
     try:
-        program = ctx.program(vertex_shader=VERTEX, fragment_shader=code)
+        program = programcache.program(ctx, VERTEX, code)
     except Exception as e:  # the shader is ours: a failure here is a texgraph bug, say so clearly
         raise RuntimeError(f"the generated GLSL did not compile on {renderer()}:\n{e}") from None
-    vao = ctx.vertex_array(program, [])
+    # A program loaded from a binary draws its attribute-less triangle itself.
+    vao = program if isinstance(program, programcache.BinaryProgram) else ctx.vertex_array(program, [])
     return _Program(program, vao, list(graph.outputs))
 
 
