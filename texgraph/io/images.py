@@ -200,6 +200,17 @@ class StripWriter:
         except OSError as e:
             self._atomic = None
             raise self._fail(e.strerror or str(e)) from None
+        import os
+        import tempfile
+
+        self._device = self._spool = None
+        if not os.path.isfile(tmp):  # a device or a pipe: OpenImageIO's PNG writer would not see a
+            # failed write (/dev/full), so the file is made beside the system's temporary files and
+            # copied in with checked writes
+            fd, spool = tempfile.mkstemp(prefix=".texgraph-", suffix=self.path.suffix)
+            os.close(fd)
+            self._device, self._spool, tmp = tmp, Path(spool), Path(spool)
+        self._tmp = Path(tmp)
         out = oiio.ImageOutput.create(self.fmt)
         if out is None or not out.open(str(tmp), spec):
             why = (out.geterror() if out is not None else oiio.geterror()) or "the image writer failed"
@@ -236,6 +247,9 @@ class StripWriter:
         if self._out is not None:
             self._out.close()
             self._out = None
+        if getattr(self, "_spool", None) is not None:
+            self._spool.unlink(missing_ok=True)
+            self._spool = None
         if self._atomic is not None:
             atomic, self._atomic = self._atomic, None
             try:
@@ -259,11 +273,45 @@ class StripWriter:
             why = out.geterror() or "the image writer failed"
             self._abandon()
             raise self._fail(why)
+        import errno
+
+        try:
+            if self._spool is not None:
+                _copy_checked(self._spool, self._device)
+            elif _disk_full(self._tmp):  # OpenImageIO's PNG writer does not report a failed write
+                raise OSError(errno.ENOSPC, "the disk filled up while it was written")
+        except OSError as e:
+            self._abandon()
+            raise self._fail(e.strerror or str(e)) from None
+        if self._spool is not None:
+            self._spool.unlink(missing_ok=True)
+            self._spool = None
         atomic, self._atomic = self._atomic, None
         try:
             atomic.__exit__(None, None, None)
         except OSError as e:
             raise self._fail(e.strerror or str(e)) from None
+
+
+def _disk_full(path: Path) -> bool:
+    """Whether the file system holding ``path`` has no block left (for anyone, or for users): a
+    write that just ended there has very likely been cut short."""
+    import os
+
+    try:
+        st = os.statvfs(path)
+    except OSError:
+        return False
+    return st.f_blocks > 0 and (st.f_bfree == 0 or st.f_bavail == 0)
+
+
+def _copy_checked(src: Path, device: Path) -> None:
+    """Copy ``src``'s bytes into the device or pipe ``device``, every write checked."""
+    with open(src, "rb") as f, open(device, "wb", buffering=0) as out:
+        while chunk := f.read(1 << 20):
+            view = memoryview(chunk)
+            while view:
+                view = view[out.write(view):]
 
 
 class _Abandoned(Exception):
