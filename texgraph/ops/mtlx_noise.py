@@ -1,0 +1,340 @@
+"""MaterialX's noise: the ``mx_perlin_noise`` family of its standard library, exactly.
+
+MaterialX's GLSL (``libraries/stdlib/genglsl/lib/mx_noise.glsl``, itself a port of OSL's
+``oslnoise.h``) hashes lattice points with Bob Jenkins' lookup3 (``bjfinal`` of the point's
+integer coordinates, each added to the seed ``0xdeadbeef + 4·n + 13`` for n coordinates), picks a
+gradient from the hash's low bits (8 directions (±1, ±2), (±2, ±1) in 2D; Perlin's 12 cube edges
++ 4 repeated in 3D), blends the corners bilinearly or trilinearly with the quintic fade
+``6t⁵ − 15t⁴ + 10t³`` and scales the result by 0.6616 (2D) or 0.9820 (3D).  The colour variants
+split one hash into three bytes, one gradient per channel.  Cell noise is the hash as a float in
+[0, 1]: ``float(h) / float(0xffffffff)``.
+
+These ops compute the same float32 operations in the same order as MaterialX's GLSL (its bilerp
+``(1 − t)·(v0·s1 + v1·s) + t·(v2·s1 + v3·s)`` with ``s1 = 1 − s``, its trilerp, its fade), so the
+interpreter's float32 reproduces MaterialX's generated shader bit for bit on a GL that keeps them
+(Mesa's llvmpipe does: tests/test_mtlx.py renders both on one context).  Where MaterialX's
+``int(floor(x))`` is undefined (|x| ≥ 2³¹), texgraph clamps the cell into the int range as its own
+lattice noises do, and takes the fraction as ``x − floor(x)``, which is MaterialX's
+``x − float(int(floor(x)))`` wherever that is defined.  The GLSL lives in
+``glsl/mtlx_noise.glsl``; ``fractal3d`` is a composite of the 3D noise with MaterialX's loop
+order (amplitude and point multiplied after each octave).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..ir import Node, NodeBuilder
+from . import precision as P
+from .noise import LATTICE_MAX, LATTICE_MIN, MAX_OCTAVES, check_octaves
+from .registry import PIECEWISE_CONSTANT, composite, not_differentiable, op
+
+F = "materialx noise"
+SEED = 0xDEADBEEF
+SCALE_2D = 0.6616
+SCALE_3D = 0.9820
+# Same operations in the same order on both sides: they differ only where a GPU compiler fuses or
+# regroups float arithmetic.  Bound on that, for the 3D noise (the 2D one is smaller): the fade's
+# rounding (≤ 43u) times the spread of the corner terms (≤ 4) at each of three blend levels, plus
+# the blends' own rounding, as for texgraph's perlin (ops/noise.py): 550u, u = 2⁻²⁴, × 0.982.
+ROUNDING = 550 * 2.0**-24
+_U32 = np.uint32
+
+
+def _rotl(x: np.ndarray, k: int) -> np.ndarray:
+    return (x << _U32(k)) | (x >> _U32(32 - k))
+
+
+def bjfinal(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """lookup3's final mix of three uint32s (MaterialX's ``mx_bjfinal``)."""
+    with np.errstate(over="ignore"):
+        c = (c ^ b) - _rotl(b, 14)
+        a = (a ^ c) - _rotl(c, 11)
+        b = (b ^ a) - _rotl(a, 25)
+        c = (c ^ b) - _rotl(b, 16)
+        a = (a ^ c) - _rotl(c, 4)
+        b = (b ^ a) - _rotl(a, 14)
+        c = (c ^ b) - _rotl(b, 24)
+    return c
+
+
+def hash_int(*coords: np.ndarray) -> np.ndarray:
+    """``mx_hash_int`` of 2 or 3 uint32 lattice coordinates (the int's bits)."""
+    seed = _U32((SEED + (len(coords) << 2) + 13) & 0xFFFFFFFF)
+    with np.errstate(over="ignore"):
+        a = seed + coords[0]
+        b = seed + coords[1]
+        c = seed + coords[2] if len(coords) == 3 else np.broadcast_to(seed, np.shape(a))
+    return bjfinal(a, b, c)
+
+
+def cells(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The lattice cell of each point (uint32 bits of ``int(floor(p))``, clamped into int range)
+    and the fraction ``p − floor(p)``."""
+    i = np.floor(p)
+    c = np.clip(i, LATTICE_MIN, LATTICE_MAX).astype(np.int32).view(np.uint32)
+    return c, p - i
+
+
+def fade(t: np.ndarray) -> np.ndarray:
+    dt = t.dtype.type
+    return t * t * t * (t * (t * dt(6.0) - dt(15.0)) + dt(10.0))
+
+
+def gradient2(h: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``mx_gradient_float(hash, x, y)``: (±1, ±2) or (±2, ±1) dotted with (x, y)."""
+    h = h & _U32(7)
+    low = h < 4
+    u = np.where(low, x, y)
+    v = x.dtype.type(2.0) * np.where(low, y, x)
+    return np.where(h & _U32(1), -u, u) + np.where(h & _U32(2), -v, v)
+
+
+def gradient3(h: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """``mx_gradient_float(hash, x, y, z)``: Perlin's cube-edge directions dotted with (x, y, z)."""
+    h = h & _U32(15)
+    u = np.where(h < 8, x, y)
+    v = np.where(h < 4, y, np.where((h == 12) | (h == 14), x, z))
+    return np.where(h & _U32(1), -u, u) + np.where(h & _U32(2), -v, v)
+
+
+def bilerp(v0, v1, v2, v3, s, t):
+    one = s.dtype.type(1.0)
+    s1 = one - s
+    return (one - t) * (v0 * s1 + v1 * s) + t * (v2 * s1 + v3 * s)
+
+
+def trilerp(v0, v1, v2, v3, v4, v5, v6, v7, s, t, r):
+    one = s.dtype.type(1.0)
+    s1, t1, r1 = one - s, one - t, one - r
+    return (r1 * (t1 * (v0 * s1 + v1 * s) + t * (v2 * s1 + v3 * s)) +
+            r * (t1 * (v4 * s1 + v5 * s) + t * (v6 * s1 + v7 * s)))
+
+
+def _channels(h: np.ndarray, vector: bool) -> list[np.ndarray]:
+    """The hash, or for a colour noise its three low bytes (``mx_hash_vec3``)."""
+    if not vector:
+        return [h]
+    return [(h >> _U32(k)) & _U32(0xFF) for k in (0, 8, 16)]
+
+
+def perlin2(p: np.ndarray, vector: bool = False) -> np.ndarray:
+    """``mx_perlin_noise_float(vec2)`` (or ``_vec3`` with ``vector``), in the dtype of ``p``."""
+    dt = p.dtype.type
+    c, f = cells(p)
+    X, Y = c[..., 0], c[..., 1]
+    fx, fy = f[..., 0], f[..., 1]
+    one = _U32(1)
+    with np.errstate(over="ignore"):
+        hs = [hash_int(X, Y), hash_int(X + one, Y), hash_int(X, Y + one), hash_int(X + one, Y + one)]
+    gx, gy = fx - dt(1.0), fy - dt(1.0)
+    u, v = fade(fx), fade(fy)
+    out = []
+    for k in range(3 if vector else 1):
+        h = [_channels(x, vector)[k] for x in hs]
+        r = bilerp(gradient2(h[0], fx, fy), gradient2(h[1], gx, fy), gradient2(h[2], fx, gy),
+                   gradient2(h[3], gx, gy), u, v)
+        out.append(dt(SCALE_2D) * r)
+    return np.stack(out, axis=-1) if vector else out[0]
+
+
+def perlin3(p: np.ndarray, vector: bool = False) -> np.ndarray:
+    """``mx_perlin_noise_float(vec3)`` (or ``_vec3`` with ``vector``), in the dtype of ``p``."""
+    dt = p.dtype.type
+    c, f = cells(p)
+    X, Y, Z = c[..., 0], c[..., 1], c[..., 2]
+    fx, fy, fz = f[..., 0], f[..., 1], f[..., 2]
+    one = _U32(1)
+    corners = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (1, 1, 0), (0, 0, 1), (1, 0, 1), (0, 1, 1), (1, 1, 1)]
+    with np.errstate(over="ignore"):
+        hs = [hash_int(X + one * _U32(i), Y + one * _U32(j), Z + one * _U32(k)) for i, j, k in corners]
+    gx, gy, gz = fx - dt(1.0), fy - dt(1.0), fz - dt(1.0)
+    u, v, w = fade(fx), fade(fy), fade(fz)
+    out = []
+    for ch in range(3 if vector else 1):
+        terms = [gradient3(_channels(h, vector)[ch], gx if i else fx, gy if j else fy, gz if k else fz)
+                 for h, (i, j, k) in zip(hs, corners)]
+        out.append(dt(SCALE_3D) * trilerp(*terms, u, v, w))
+    return np.stack(out, axis=-1) if vector else out[0]
+
+
+def _bilerp_d(v, dv, s, ds, t, dt_):
+    """d bilerp: the corners' own change blended, plus the weights' change along s and t."""
+    one = s.dtype.type(1.0)
+    s1 = one - s
+    a0, a1 = v[0] * s1 + v[1] * s, v[2] * s1 + v[3] * s
+    return (bilerp(*dv, s, t) + ((one - t) * (v[1] - v[0]) + t * (v[3] - v[2])) * ds + (a1 - a0) * dt_)
+
+
+def _trilerp_d(v, dv, s, ds, t, dt_, r, dr):
+    one = s.dtype.type(1.0)
+    s1, t1, r1 = one - s, one - t, one - r
+    a = [v[2 * i] * s1 + v[2 * i + 1] * s for i in range(4)]
+    d_s = r1 * (t1 * (v[1] - v[0]) + t * (v[3] - v[2])) + r * (t1 * (v[5] - v[4]) + t * (v[7] - v[6]))
+    d_t = r1 * (a[1] - a[0]) + r * (a[3] - a[2])
+    d_r = (t1 * a[2] + t * a[3]) - (t1 * a[0] + t * a[1])
+    return trilerp(*dv, s, t, r) + d_s * ds + d_t * dt_ + d_r * dr
+
+
+def fade_slope(t: np.ndarray) -> np.ndarray:
+    """fade′(t) = 30t²(t − 1)²."""
+    g = t - t.dtype.type(1.0)
+    return t.dtype.type(30.0) * t * t * g * g
+
+
+def perlin2_d(p: np.ndarray, dp: np.ndarray, vector: bool = False) -> np.ndarray:
+    """The change of :func:`perlin2` along ``dp`` (its Jacobian times dp): each corner's gradient
+    term is linear in the offset, so its change is the same gradient of dp."""
+    dt = p.dtype.type
+    c, f = cells(p)
+    X, Y = c[..., 0], c[..., 1]
+    fx, fy = f[..., 0], f[..., 1]
+    ex, ey = dp[..., 0], dp[..., 1]
+    one = _U32(1)
+    with np.errstate(over="ignore"):
+        hs = [hash_int(X, Y), hash_int(X + one, Y), hash_int(X, Y + one), hash_int(X + one, Y + one)]
+    gx, gy = fx - dt(1.0), fy - dt(1.0)
+    offsets = [(fx, fy), (gx, fy), (fx, gy), (gx, gy)]
+    out = []
+    for k in range(3 if vector else 1):
+        h = [_channels(x, vector)[k] for x in hs]
+        v = [gradient2(hh, *o) for hh, o in zip(h, offsets)]
+        dv = [gradient2(hh, ex, ey) for hh in h]
+        out.append(dt(SCALE_2D) * _bilerp_d(v, dv, fade(fx), fade_slope(fx) * ex, fade(fy), fade_slope(fy) * ey))
+    return np.stack(out, axis=-1) if vector else out[0]
+
+
+def perlin3_d(p: np.ndarray, dp: np.ndarray, vector: bool = False) -> np.ndarray:
+    """The change of :func:`perlin3` along ``dp``."""
+    dt = p.dtype.type
+    c, f = cells(p)
+    X, Y, Z = c[..., 0], c[..., 1], c[..., 2]
+    fx, fy, fz = f[..., 0], f[..., 1], f[..., 2]
+    ex, ey, ez = dp[..., 0], dp[..., 1], dp[..., 2]
+    one = _U32(1)
+    corners = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (1, 1, 0), (0, 0, 1), (1, 0, 1), (0, 1, 1), (1, 1, 1)]
+    with np.errstate(over="ignore"):
+        hs = [hash_int(X + one * _U32(i), Y + one * _U32(j), Z + one * _U32(k)) for i, j, k in corners]
+    gx, gy, gz = fx - dt(1.0), fy - dt(1.0), fz - dt(1.0)
+    out = []
+    for ch in range(3 if vector else 1):
+        h = [_channels(x, vector)[ch] for x in hs]
+        v = [gradient3(hh, gx if i else fx, gy if j else fy, gz if k else fz) for hh, (i, j, k) in zip(h, corners)]
+        dv = [gradient3(hh, ex, ey, ez) for hh in h]
+        out.append(dt(SCALE_3D) * _trilerp_d(v, dv, fade(fx), fade_slope(fx) * ex, fade(fy), fade_slope(fy) * ey,
+                                             fade(fz), fade_slope(fz) * ez))
+    return np.stack(out, axis=-1) if vector else out[0]
+
+
+def cell2(p: np.ndarray) -> np.ndarray:
+    """``mx_cell_noise_float(vec2)``: the lattice hash of the cell as a float in [0, 1]."""
+    c, _ = cells(p)
+    h = hash_int(c[..., 0], c[..., 1])
+    return _bits_to_01(h, p.dtype.type)
+
+
+def cell3(p: np.ndarray) -> np.ndarray:
+    """``mx_cell_noise_float(vec3)``."""
+    c, _ = cells(p)
+    return _bits_to_01(hash_int(c[..., 0], c[..., 1], c[..., 2]), p.dtype.type)
+
+
+def _bits_to_01(h: np.ndarray, dt) -> np.ndarray:
+    # float(bits) / float(uint(0xffffffff)): in float32 the divisor rounds to 2³².
+    return h.astype(dt) / dt(float(np.float32(0xFFFFFFFF)) if dt is np.float32 else 4294967295.0)
+
+
+# ---------------------------------------------------------------- ops
+def _error(s: P.Site):
+    return np.full(np.shape(s.out), ROUNDING * max(1.0, float(np.max(np.abs(s.out), initial=0.0)))), None
+
+
+_SECOND = "MaterialX's noise has first derivatives only (a derivative of its derivative is not available)"
+_DOC_D = ("`mx_noise2d(p)`, `mx_noise3d(p)` and their `_vec3` forms",
+          "`J(p)·dp`: each corner's gradient of dp blended as the noise blends, plus the fade's slope "
+          "30t²(t − 1)² times the blend's change along each axis", "")
+
+
+def _chain(name: str):
+    return lambda d, node, dargs: d.op(name + "_d", (node.args[0], dargs[0]), node.type)
+_DOC_CELL = ("`mx_cellnoise2d`, `mx_cellnoise3d`", "0", "at cell faces: 0")
+
+
+def _noise_doc(dim: int, vector: bool) -> str:
+    what = "a colour: three gradients from the hash's three low bytes" if vector else "a float"
+    scale = SCALE_2D if dim == 2 else SCALE_3D
+    gradients = ("8 gradients (±1, ±2), (±2, ±1) chosen by `h & 7`" if dim == 2 else
+                 "Perlin's 12 cube-edge gradients (+4 repeated) chosen by `h & 15`")
+    blend = "bilinearly" if dim == 2 else "trilinearly"
+    return f"""MaterialX's {dim}D Perlin noise (`mx_perlin_noise_{'vec3' if vector else 'float'}(vec{dim})`), {what}.
+
+The hash of each corner of the cell `⌊p⌋` is lookup3's `bjfinal` of its integer coordinates
+(MaterialX's `mx_hash_int`); {gradients}, dotted with the offset to the corner; the corners blended
+{blend} with the fade `6t⁵ − 15t⁴ + 10t³` in MaterialX's order, times {scale}. The same float32
+operations in the same order as MaterialX's GLSL: bit for bit on a GL that keeps them
+(docs/materialx.md). MaterialX's `noise{dim}d` node is `mx_noise{dim}d{'_vec3' if vector else ''}(p)·amplitude + pivot`."""
+
+
+for _dim, _vector in ((2, False), (3, False), (2, True), (3, True)):
+    _name = f"mx_noise{_dim}d" + ("_vec3" if _vector else "")
+    _fn = perlin2 if _dim == 2 else perlin3
+    _fn_d = perlin2_d if _dim == 2 else perlin3_d
+    _helper = f"mx_{'v' if _vector else ''}noise{_dim}d"  # (no type word in a helper's name: tests/test_names.py)
+    _result = "vec3" if _vector else "float"
+    op(_name, f"{_name}(p: vec{_dim}) -> {_result}", _noise_doc(_dim, _vector),
+       numpy=(lambda fn, vec: lambda ev, p: fn(p, vec))(_fn, _vector),
+       glsl=f"tg_{_helper}({{p}})", helpers=(_helper,), family=F, accuracy="noise", error=_error,
+       derivative_doc=_DOC_D, derivative=_chain(_name))
+    op(f"{_name}_d", f"{_name}_d(p: vec{_dim}, dp: vec{_dim}) -> {_result}",
+       f"""The change of `{_name}` at p along dp: its Jacobian times dp, analytic.
+
+What the derivatives of `{_name}` are built from (`dx({_name}(p))` is `{_name}_d(p, dx(p))`); also a
+directional derivative of your own (a bump's slope along a direction). First derivatives only.""",
+       numpy=(lambda fn, vec: lambda ev, p, dp: fn(p, dp, vec))(_fn_d, _vector),
+       glsl=f"tg_{_helper}_d({{p}}, {{dp}})", helpers=(f"{_helper}_d",), family=F, accuracy="noise",
+       error=_error, derivative=not_differentiable(_SECOND))
+
+op("mx_cellnoise2d", "mx_cellnoise2d(p: vec2) -> float",
+   """MaterialX's 2D cell noise (`mx_cell_noise_float(vec2)`): one value in [0, 1] per unit cell.
+
+`float(h) / float(0xffffffff)` of the lookup3 hash h of `⌊p⌋` (`mx_hash_int(x, y)`); the float32
+divisor rounds to 2³², so the value is h rounded to float32 times 2⁻³², exactly on both backends.""",
+   numpy=lambda ev, p: cell2(p), glsl="tg_mx_cellnoise2d({p})", helpers=("mx_cellnoise2d",), family=F,
+   accuracy="exact", error=P.exact_result, derivative_doc=_DOC_CELL, derivative=PIECEWISE_CONSTANT)
+
+op("mx_cellnoise3d", "mx_cellnoise3d(p: vec3) -> float",
+   """MaterialX's 3D cell noise (`mx_cell_noise_float(vec3)`): one value in [0, 1] per unit cell.
+
+As `mx_cellnoise2d`, of the three coordinates of `⌊p⌋` (`mx_hash_int(x, y, z)`).""",
+   numpy=lambda ev, p: cell3(p), glsl="tg_mx_cellnoise3d({p})", helpers=("mx_cellnoise3d",), family=F,
+   accuracy="exact", error=P.exact_result, derivative_doc=_DOC_CELL, derivative=PIECEWISE_CONSTANT)
+
+
+def _fractal(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    """MaterialX's loop: ``result += amplitude·noise(p); amplitude *= diminish; p *= lacunarity``
+    from amplitude 1, in that order."""
+    p, lacunarity, diminish = args
+    basis = "mx_noise3d_vec3" if node.type.width == 3 else "mx_noise3d"
+    total, amplitude = None, None
+    for _ in range(node.attr("octaves")):
+        n = b.op(basis, (p,), node.type)
+        term = n if amplitude is None else b.mul(amplitude, n)
+        total = term if total is None else b.add(total, term)
+        amplitude = diminish if amplitude is None else b.mul(amplitude, diminish)
+        p = b.mul(p, lacunarity)
+    return total
+
+
+_FRACTAL_DOC = f"""MaterialX's `fractal3d`: `Σ_{{i<octaves}} diminishⁱ · mx_noise3d(lacunarityⁱ · p)`WHAT.
+
+MaterialX's loop, in its order: the sum starts at 0, each octave adds `amplitude · noise(p)`, then
+multiplies the amplitude by `diminish` and the point by `lacunarity`; so the float32 sum is
+MaterialX's bit for bit. `octaves` is 1 to {MAX_OCTAVES}. MaterialX's node multiplies the sum by its
+`amplitude` input."""
+
+composite("mx_fractal3d", "mx_fractal3d(p: vec3, octaves: const int = 3, lacunarity: float = 2.0, "
+          "diminish: float = 0.5) -> float", _FRACTAL_DOC.replace("WHAT", ""), build=_fractal, family=F,
+          accuracy="noise", check_attrs=check_octaves)
+composite("mx_fractal3d_vec3", "mx_fractal3d_vec3(p: vec3, octaves: const int = 3, lacunarity: float = 2.0, "
+          "diminish: float = 0.5) -> vec3", _FRACTAL_DOC.replace("WHAT", ", of `mx_noise3d_vec3` (a colour)"),
+          build=_fractal, family=F, accuracy="noise", check_attrs=check_octaves)
+
