@@ -254,6 +254,10 @@ _DOC_D = ("`mx_noise2d(p)`, `mx_noise3d(p)` and their `_vec3` forms",
           "30t²(t − 1)² times the blend's change along each axis", "")
 
 
+_DOC_DD = ("`mx_noise2d_d`, `mx_noise3d_d` and their `_vec3` forms", "not available (an error where one is needed)",
+           "")
+
+
 def _chain(name: str):
     return lambda d, node, dargs: d.op(name + "_d", (node.args[0], dargs[0]), node.type)
 _DOC_CELL = ("`mx_cellnoise2d`, `mx_cellnoise3d`", "0", "at cell faces: 0")
@@ -291,7 +295,7 @@ What the derivatives of `{_name}` are built from (`dx({_name}(p))` is `{_name}_d
 directional derivative of your own (a bump's slope along a direction). First derivatives only.""",
        numpy=(lambda fn, vec: lambda ev, p, dp: fn(p, dp, vec))(_fn_d, _vector),
        glsl=f"tg_{_helper}_d({{p}}, {{dp}})", helpers=(f"{_helper}_d",), family=F, accuracy="noise",
-       error=_error, derivative=not_differentiable(_SECOND))
+       error=_error, derivative=not_differentiable(_SECOND), derivative_doc=_DOC_DD)
 
 op("mx_cellnoise2d", "mx_cellnoise2d(p: vec2) -> float",
    """MaterialX's 2D cell noise (`mx_cell_noise_float(vec2)`): one value in [0, 1] per unit cell.
