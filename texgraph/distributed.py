@@ -144,7 +144,8 @@ class Cluster:
                 return
             index, y0, h = nxt
             if index not in self._scattered:
-                self._scattered[index] = self.client.scatter(self._jobs[index], broadcast=True, hash=False)
+                # in a list: a dict given alone would be scattered value by value, under its own keys
+                self._scattered[index] = self.client.scatter([self._jobs[index]], broadcast=True, hash=False)[0]
             future = self.client.submit(_render_strip, self._scattered[index], y0, h, retries=RETRIES, pure=False,
                                         key=f"texgraph-strip-{self._token}-{index}-{y0}")
             self._queue.append((index, y0, future))

@@ -225,6 +225,8 @@ class StripWriter:
         if y0 != self.rows_written:
             raise ValueError(f"rows {y0}.. written out of order (next is {self.rows_written})")
         data, _, _ = encode(pixels, self.type, self.fmt, self.view)
+        if memoryview(data).format != "f":  # a strip unpickled from a Dask worker says '=f', which
+            data = data.copy()  # OpenImageIO refuses; a copy has numpy's own dtype again
         h = data.shape[0]
         if self.tile is None:
             ok = self._out.write_scanlines(y0, y0 + h, 0, data)
