@@ -2,12 +2,13 @@
 every mistake a diagnostic at its place (docs/scenes.md lists the constructors)."""
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ..diagnostics import CompileError, Diagnostic, Span, did_you_mean
-from ..scene import mesh as meshes
+from ..scene import displace, mesh as meshes
 from ..scene.camera import Camera
 from ..types import COLOR, FLOAT, VEC2, VEC3
 from . import ast
@@ -30,6 +31,9 @@ class Arg:
 
 _PLACE = [Arg("material", "material", REQUIRED), Arg("translate", VEC3, (0.0, 0.0, 0.0)),
           Arg("rotate", VEC3, (0.0, 0.0, 0.0)), Arg("scale", "scale", (1.0, 1.0, 1.0))]
+# Displacement (docs/relief.md): any object may take a height graph, moved along its normal.
+_DISPLACE = [Arg("displacement", "height", None), Arg("displacement_scale", FLOAT, (1.0,)),
+             Arg("tessellation", FLOAT, None), Arg("edge_pixels", FLOAT, None)]
 _LOOK = [Arg("eye", VEC3, REQUIRED), Arg("target", VEC3, (0.0, 0.0, 0.0)), Arg("up", VEC3, (0.0, 1.0, 0.0))]
 
 CONSTRUCTORS: dict[str, dict[str, list[Arg]]] = {
@@ -51,11 +55,11 @@ CONSTRUCTORS: dict[str, dict[str, list[Arg]]] = {
     "material": {"surface": [Arg(name, "channel", None) for name in CHANNELS]
                  + [Arg("normal_space", NORMAL_SPACES, "tangent")]},
     "object": {
-        "plane": [Arg("size", VEC2, None)] + _PLACE,
-        "box": [Arg("size", VEC3, (1.0, 1.0, 1.0))] + _PLACE,
-        "sphere": [Arg("radius", FLOAT, (1.0,))] + _PLACE,
-        "cylinder": [Arg("radius", FLOAT, (0.5,)), Arg("height", FLOAT, (1.0,))] + _PLACE,
-        "mesh": [Arg("file", "string", REQUIRED)] + _PLACE,
+        "plane": [Arg("size", VEC2, None)] + _PLACE + _DISPLACE,
+        "box": [Arg("size", VEC3, (1.0, 1.0, 1.0))] + _PLACE + _DISPLACE,
+        "sphere": [Arg("radius", FLOAT, (1.0,))] + _PLACE + _DISPLACE,
+        "cylinder": [Arg("radius", FLOAT, (0.5,)), Arg("height", FLOAT, (1.0,))] + _PLACE + _DISPLACE,
+        "mesh": [Arg("file", "string", REQUIRED)] + _PLACE + _DISPLACE,
     },
 }
 TEXTURE_KIND = {"latlong": "2d", "cube": "cube"}
@@ -87,6 +91,8 @@ def signature(kind: str, name: str) -> str:
         if a.kind == "channel":
             t, default = CHANNELS[a.name]
             return f"{a.name}: {t.name} = {value(default)}"
+        if a.kind == "height":
+            return f"{a.name}: float = none"
         if isinstance(a.kind, tuple):
             return f"{a.name}: {'|'.join(a.kind)} = {a.default}"
         t = a.kind if isinstance(a.kind, str) else a.kind.name
@@ -199,7 +205,7 @@ class SceneDeclarer:
         spec, bound = _bind(d)
         values = {}
         for a in spec:
-            if a.kind == "channel":
+            if a.kind in ("channel", "height"):  # graph values, resolved by their declaration
                 continue
             if a.name in bound:
                 values[a.name] = self._value(a, bound[a.name], f"'{a.name}' of {d.call.callee}()")
@@ -295,8 +301,65 @@ class SceneDeclarer:
         mesh = None
         if shape == "mesh":
             mesh = self._mesh(d, v["file"], bound["file"].span, scene.materials[v["material"]])
+        disp = self._displacement(d, v, bound, size, mesh)
         scene.objects.append(SceneObject(d.name, shape, v["material"], len(scene.objects),
-                                         object_matrix(v["translate"], v["rotate"], scale), size, mesh, d.span))
+                                         object_matrix(v["translate"], v["rotate"], scale), size, mesh, d.span,
+                                         disp))
+
+    def _displacement(self, d: ast.SceneDecl, v: dict, bound: dict, size: tuple, mesh: Any):
+        """The object's checked ``displacement`` arguments, its height kept as a graph output."""
+        shape = d.call.callee
+        knobs = ("displacement_scale", "tessellation", "edge_pixels")
+        if "displacement" not in bound:
+            for k in knobs:
+                if k in bound:
+                    raise CompileError(Diagnostic(f"'{k}' does nothing without 'displacement'", bound[k].span,
+                                                  hint="add 'displacement: <height>', or remove it"))
+            return None
+        e = bound["displacement"]
+        nid = self.r.as_declared(self.r.expr(e, None), FLOAT, e.span, "a displacement is a float height")
+        g = self.r.graph
+        read = sorted({g.nodes[n].attr("name") for n in g.reachable([nid]) if g.nodes[n].op == "input"})
+        wrong = [i for i in read if i not in displace.VERTEX_INPUTS]
+        if wrong:
+            raise CompileError(Diagnostic(
+                f"a displacement is evaluated at the vertices, where there is no '{wrong[0]}'", e.span,
+                hint="it may read " + ", ".join(displace.VERTEX_INPUTS)))
+        if shape == "plane" and not size:
+            raise CompileError(Diagnostic("an infinite plane cannot be displaced", e.span,
+                                          hint="give the plane a size, e.g. 'size: (4, 4)'"))
+        if mesh is not None and not mesh.has_uv and "uv" in read:
+            raise CompileError(Diagnostic(f"the displacement reads uv, but the mesh '{v['file']}' has no "
+                                          "texture coordinates", e.span,
+                                          hint="add vt coordinates to the OBJ, or read position instead of uv"))
+        scale = v["displacement_scale"][0]
+        if not math.isfinite(scale):
+            raise CompileError(Diagnostic(f"the displacement scale must be a finite number, not {scale}",
+                                          bound["displacement_scale"].span))
+        if "tessellation" in bound:
+            n = v["tessellation"][0]
+            if not (math.isfinite(n) and n == int(n) and 1 <= n <= displace.MAX_TESSELLATION):
+                raise CompileError(Diagnostic(
+                    f"the tessellation is a whole number of segments per edge from 1 to "
+                    f"{displace.MAX_TESSELLATION}, not {n:g}", bound["tessellation"].span))
+            n = int(n)
+        else:
+            n = 1 if shape == "mesh" else displace.PRIMITIVE_TESSELLATION
+        base = mesh.count if mesh is not None else {"plane": 2, "sphere": 4, "box": 12, "cylinder": 12}[shape]
+        if base * n * n > displace.MAX_TRIANGLES:
+            raise CompileError(Diagnostic(
+                f"tessellation {n} makes {base * n * n} triangles, more than the {displace.MAX_TRIANGLES} "
+                "a displaced object may have", bound.get("tessellation", e).span))
+        pixels = None
+        if "edge_pixels" in bound:
+            pixels = v["edge_pixels"][0]
+            if not (math.isfinite(pixels) and pixels >= 0.5):
+                raise CompileError(Diagnostic(f"'edge_pixels' is a length on screen of at least 0.5 pixel, "
+                                              f"not {pixels:g}", bound["edge_pixels"].span))
+        output = displace.output_name(d.name)
+        g.outputs[output] = nid
+        g.output_spans[output] = e.span
+        return displace.Displacement(output, float(scale), n, pixels, e.span)
 
     def _reads_op(self, material: Material, op: str, **attrs: str) -> bool:
         """Whether a channel of ``material`` reaches a node of ``op`` with these attributes."""

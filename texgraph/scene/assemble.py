@@ -22,6 +22,7 @@ from ..ops.composite import Expander
 from ..ops.registry import get
 from ..passes.fold import constant_value
 from ..types import COLOR, FLOAT, RGBA, VEC2, VEC3, VEC4
+from . import displace
 from .ir import IR
 from .model import CHANNELS, Environment, Scene, SceneObject, channel_output
 
@@ -89,6 +90,9 @@ class _Assembler:
             self.origin = b.sum(b.c(cam.eye, VEC3), b.mul(b.mul(nx, b.mul(aspect, b.c(half))), b.c(r, VEC3)),
                                 b.mul(b.mul(ny, b.c(half)), b.c(u, VEC3)))
             self.dir = b.c(f, VEC3)
+        for o in scene.objects:  # a displaced object's height, compiled for its vertices
+            if o.displacement is not None:
+                scene.heights[o.index] = displace.compile_height(self.src, o.displacement.output)
         self.hits = [self._intersect(o) for o in scene.objects]
         self._nearest()
         outputs: dict[str, int] = {}
@@ -114,8 +118,17 @@ class _Assembler:
         inv = np.linalg.inv(m)
         o = b.matvec(inv[:3, :3], self.origin, inv[:3, 3])
         d = b.matvec(inv[:3, :3], self.dir)
-        hit = getattr(self, f"_{obj.shape}")(obj, o, d)
+        disp = obj.displacement
+        hit = getattr(self, "_mesh" if disp is not None else f"_{obj.shape}")(obj, o, d)
         hit["t"] = b.effect(hit["t"], f"{obj.shape} {obj.name}")
+        if disp is not None:  # drawn by the mesh pass: tessellated, displaced by a vertex stage
+            b.span = disp.span
+            how = (f"tessellation {disp.tessellation}" + (f", adaptive to {disp.edge_pixels:g} px"
+                                                          if disp.edge_pixels is not None else ""))
+            hit["t"] = b.op("effect", (hit["t"],), b.type(hit["t"]),
+                            name=f"displacement of {obj.shape} {obj.name} ({how}; vertex stage on GL)",
+                            by="displacement")
+            b.span = obj.span
         return hit
 
     def _quadratic(self, o: int, d: int, radius: float) -> tuple[int, int, int]:

@@ -15,6 +15,10 @@ Where the rasteriser covers a pixel that the float32 intersection places a hair 
 triangle, the plane hit is kept (coverage is the rasteriser's); fragments with t <= T_MIN or a
 ray parallel to the plane are discarded.
 
+A displaced object (texgraph/scene/displace.py) first runs :func:`displace_vertices`: its height
+graph's GLSL in a vertex stage, one point per distinct vertex, the moved positions captured by
+transform feedback; the mesh it then rasterises is built from them.  No other scene compiles it.
+
 The outputs are :func:`.meshcast.keys` as RGBA32F textures, rows from the bottom as GL stores
 them; more outputs than the driver's draw buffers (8 on llvmpipe, 9 keys with tangents) are
 rendered in more than one pass over the same triangles, which the depth test resolves alike.
@@ -293,3 +297,114 @@ def gbuffer(placed: list[PlacedMesh], camera: Camera, width: int, height: int,
     finally:
         for tex in textures.values():
             tex.release()
+
+
+# ---------------------------------------------------------------------------------------------
+# The displacement vertex stage
+
+DISPLACE_MAIN = """
+in vec3 tg_a_position;
+in vec3 tg_a_normal;
+ATTRIBUTES
+uniform float tg_scale;
+out vec4 tg_displaced;
+void main() {
+LOCALS
+    float h = CALL;
+    if (isnan(h) || isinf(h)) h = 0.0;  // a non-finite height moves nothing (as on the CPU)
+    tg_displaced = vec4(tg_a_position + (tg_scale * h) * tg_a_normal, h);
+}
+"""
+
+
+def displace_shader(height) -> str:
+    """The vertex shader displacing one vertex: the height graph's function (its uniforms,
+    samplers and helpers) called on the vertex's attributes, zero derivative seeds."""
+    from ..backends.glsl import function_name, generate
+    from ..glsl import names
+    from ..inputs import ALL_INPUTS
+    from .displace import HEIGHT
+
+    prog = generate(height, "glsl330")
+    inputs = prog.outputs[HEIGHT]
+    attributes, locals_ = [], []
+    for name in inputs:
+        t = ALL_INPUTS[name][0].glsl
+        if name in ("position", "normal"):
+            locals_.append(f"    {t} {names.input(name)} = tg_a_{name};")
+        elif name in ("uv", "world_position", "world_normal"):
+            attributes.append(f"in {t} tg_a_{name};")
+            locals_.append(f"    {t} {names.input(name)} = tg_a_{name};")
+        else:  # a derivative seed: a vertex has no footprint
+            locals_.append(f"    {t} {names.input(name)} = {t}(0.0);")
+    call = f"{function_name(HEIGHT)}({', '.join(names.input(i) for i in inputs)})"
+    main = (DISPLACE_MAIN.replace("ATTRIBUTES", "\n".join(attributes)).replace("LOCALS", "\n".join(locals_))
+            .replace("CALL", call))
+    return "#version 330 core\n" + prog.code + main
+
+
+def displace_vertices(height, v, scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """The displaced positions ``(V, 3)`` and heights ``(V,)`` (float32) of the vertices ``v``
+    (:class:`texgraph.scene.displace.Vertices`), computed by :func:`displace_shader` on GL."""
+    import moderngl
+
+    from ..backends import gltextures as texgl
+    from ..backends.glsl import Emitter
+    from ..glsl import names
+    from ..passes import effects
+
+    ctx = context()
+    V = len(v.position)
+    owned = []
+    program = ctx.program(vertex_shader=displace_shader(height), varyings=["tg_displaced"])
+    try:
+        for name, p in height.params.items():
+            if name in height.used_params() and names.param(name) in program:
+                value = tuple(p.default)
+                program[names.param(name)].value = value[0] if len(value) == 1 else value
+        slots = Emitter(height).slots()
+        mipmapped = effects.textures_with_mips(height)
+        uploads: dict = {}
+        for unit, slot in enumerate(slots):
+            tex = height.textures[slot.texture].texture
+            key = (slot.texture, slot.hardware is not None and tex.kind == "cube")
+            if key not in uploads:
+                uploads[key] = texgl.upload(ctx, tex, hardware=key[1], mips=slot.texture in mipmapped)
+                owned.append(uploads[key])
+        for unit, slot in enumerate(slots):
+            kind = height.textures[slot.texture].texture.kind
+            uploads[(slot.texture, slot.hardware is not None and kind == "cube")].use(unit)
+            if slot.hardware is not None:
+                smp = texgl.make_sampler(ctx, kind, slot.hardware)
+                owned.append(smp)
+                smp.use(unit)
+            _set(program, slot.glsl_name, unit)
+        _set(program, "tg_scale", float(scale))
+        content = []
+        for name, arr in v.inputs().items():
+            attr = f"tg_a_{name}"
+            if attr in program:
+                buf = ctx.buffer(np.ascontiguousarray(arr, np.float32).tobytes())
+                owned.append(buf)
+                content.append((buf, f"{arr.shape[1]}f", attr))
+        out = ctx.buffer(reserve=max(V, 1) * 16)
+        owned.append(out)
+        vao = ctx.vertex_array(program, content)
+        owned.append(vao)
+        # A draw needs a complete framebuffer even with the rasteriser discarding (a headless
+        # context has none of its own).
+        target = ctx.texture((1, 1), 4, dtype="f4")
+        owned.append(target)
+        fbo = ctx.framebuffer(color_attachments=[target])
+        owned.append(fbo)
+        fbo.use()
+        vao.transform(out, mode=moderngl.POINTS, vertices=V)
+        ctx.finish()
+        res = np.frombuffer(out.read(), np.float32).reshape(-1, 4)[:V]
+        if slots:
+            ctx.clear_samplers(0, len(slots))
+        return res[:, :3].copy(), res[:, 3].copy()
+    finally:
+        for o in reversed(owned):
+            o.release()
+        program.release()

@@ -78,6 +78,14 @@ class SceneObject:
     size: tuple[float, ...] = ()  # plane (w, d) or () for infinite; box (x, y, z); sphere (r,); cylinder (r, h)
     mesh: Any = None  # a texgraph.scene.mesh.Mesh
     span: Span | None = None
+    # A texgraph.scene.displace.Displacement: the object is tessellated and displaced, and drawn
+    # by the mesh pass whatever its shape (docs/relief.md, "Displacement").
+    displacement: Any = None
+
+    @property
+    def by_mesh_pass(self) -> bool:
+        """Whether the mesh pass draws this object (a mesh, or a displaced primitive)."""
+        return self.shape == "mesh" or self.displacement is not None
 
 
 @dataclass
@@ -87,10 +95,17 @@ class Scene:
     environment: Environment | None = None
     materials: dict[str, Material] = field(default_factory=dict)
     objects: list[SceneObject] = field(default_factory=list)
+    # The compiled height graph of each displaced object (by object index), made by the scene pass.
+    heights: dict[int, Any] = field(default_factory=dict)
 
     @property
     def meshes(self) -> list[SceneObject]:
         return [o for o in self.objects if o.shape == "mesh"]
+
+    @property
+    def drawn_by_mesh_pass(self) -> list[SceneObject]:
+        """Meshes and displaced primitives: every object the mesh pass draws."""
+        return [o for o in self.objects if o.by_mesh_pass]
 
 
 def object_matrix(translate: tuple[float, ...], rotate: tuple[float, ...], scale: tuple[float, ...]) -> np.ndarray:

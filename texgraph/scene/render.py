@@ -9,14 +9,26 @@ import numpy as np
 
 from ..inputs import MESH_INPUTS
 from ..ir import Graph
-from . import meshcast, meshgl
+from . import displace, meshcast, meshgl
 from .camera import rays, screen_uv
 from .meshcast import PlacedMesh
 
 
-def placed_meshes(graph: Graph) -> list:
-    """The scene's meshes with their placement, for the mesh pass."""
-    return [PlacedMesh(o.mesh, o.matrix, o.index) for o in graph.scene.meshes]
+def placed_meshes(graph: Graph, width: int | None = None, height: int | None = None,
+                  mesh_pass: str = "cpu") -> list:
+    """The scene's meshes with their placement, for the mesh pass; a displaced object's mesh is
+    tessellated and displaced for an image of ``width``×``height`` by ``mesh_pass``'s backend
+    (texgraph/scene/displace.py)."""
+    out = []
+    for o in graph.scene.drawn_by_mesh_pass:
+        if o.displacement is not None:
+            if width is None or height is None:
+                raise ValueError("a displaced object's mesh needs the image size")
+            mesh = displace.displaced_mesh(graph.scene, o, width, height, mesh_pass)
+        else:
+            mesh = o.mesh
+        out.append(PlacedMesh(mesh, o.matrix, o.index))
+    return out
 
 
 def mesh_records(graph: Graph, width: int, height: int, mesh_pass: str) -> dict[str, np.ndarray] | None:
@@ -25,7 +37,7 @@ def mesh_records(graph: Graph, width: int, height: int, mesh_pass: str) -> dict[
     read = [i for i in graph.used_inputs() if i in MESH_INPUTS]
     if graph.scene is None or not read:
         return None
-    placed = placed_meshes(graph)
+    placed = placed_meshes(graph, width, height, mesh_pass)
     camera = graph.scene.camera
     tangents = "mesh_tangent" in read  # a normal-mapped mesh: the pass interpolates them too
     if mesh_pass == "gl":
@@ -46,7 +58,7 @@ def mesh_inputs(graph: Graph, width: int, height: int, mesh_pass: str) -> Iterat
     if mesh_pass != "gl" or graph.scene is None or not read:
         yield mesh_records(graph, width, height, mesh_pass)
         return
-    textures = meshgl.gbuffer_textures(placed_meshes(graph), graph.scene.camera, width, height,
+    textures = meshgl.gbuffer_textures(placed_meshes(graph, width, height, "gl"), graph.scene.camera, width, height,
                                        "mesh_tangent" in read)
     try:
         yield {k: textures[k] for k in read}
