@@ -97,7 +97,7 @@ def test_infinite_and_nan_footprints_fade_every_octave(gl_context):
     # NaN footprint is checked on the interpreter, the infinite one on both)
     g = compile_text(INFINITE, "i.tg").graph
     out = interp.evaluate(g, 8, 8)
-    assert np.all(out["a"] == 0) and np.allclose(out["b"], 0.2204 * (1 + 0.5 + 0.25 + 0.125 + 0.0625 + 0.03125))
+    assert np.all(out["a"] == 0) and np.allclose(out["b"], 0.2202 * (1 + 0.5 + 0.25 + 0.125 + 0.0625 + 0.03125))
     for out in (out, gl.render(g, 8, 8)):
         assert np.all(out["a"] == 0) and np.isfinite(out["b"]).all()
         assert np.array_equal(out["c"], out["d"])  # width 0: the point-sampled sum
@@ -123,7 +123,7 @@ def test_faded_octaves_are_computed_on_no_pixel(monkeypatch):
     real = interp.eval_node
 
     def spy(ev, graph, node, args):
-        if node.op == "perlin":
+        if node.op == "gradient_noise":  # the default basis
             sizes.append(np.shape(args[0])[0] if np.ndim(args[0]) > 1 else 0)
         return real(ev, graph, node, args)
 
@@ -142,9 +142,9 @@ def test_the_glsl_loop_ends_early_and_the_point_form_is_unchanged():
     from texgraph.backends.glsl import generate
 
     box = generate(compile_text("output o: float = fbm(position * 4, filter: box)\n", "b.tg").graph, "glsl330").code
-    assert "tg_octaves_perlin(" in box and "break;" in box
+    assert "tg_octaves_gradient_noise(" in box and "break;" in box
     point = generate(compile_text("output o: float = fbm(position * 4)\n", "p.tg").graph, "glsl330").code
-    assert "tg_fbm_perlin(" in point and "tg_octaves" not in point
+    assert "tg_fbm_gradient_noise(" in point and "tg_octaves" not in point
 
 
 def test_a_plan_conditions_a_value_on_only():

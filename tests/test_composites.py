@@ -42,7 +42,7 @@ def test_a_composite_cannot_be_given_its_own_implementations():
 def test_a_native_lowering_is_glsl_only_and_the_rest_follows_from_the_expansion():
     from texgraph.backends import glsl
 
-    g = compile_text("output o: float = fbm(position * 4, octaves: 4)", "f.tg").graph
+    g = compile_text("output o: float = fbm(position * 4, octaves: 4, basis: perlin)", "f.tg").graph
     assert [n.op for n in g.nodes].count("fbm") == 1  # kept whole for its loop
     body = glsl.generate(g, "glsl330").code
     body = body[body.rindex("float tg_out_o("):]
@@ -55,7 +55,7 @@ def test_a_native_lowering_is_glsl_only_and_the_rest_follows_from_the_expansion(
         assert np.array_equal(interp.evaluate(g, 16, 8, precision=precision)["o"],
                               interp.evaluate(by_hand, 16, 8, precision=precision)["o"])
     # A derivative is that of the expansion, built beside the node.
-    d = compile_text("output o: float = dx(fbm(position * 4, octaves: 2)) * 64", "d.tg").graph
+    d = compile_text("output o: float = dx(fbm(position * 4, octaves: 2, basis: perlin)) * 64", "d.tg").graph
     assert sum(n.op == "perlin_gradient" for n in d.nodes) == 2
 
 

@@ -1,8 +1,8 @@
-"""The noise ops (cell_noise, value_noise, perlin, turbulence, fbm) against values worked by hand,
+"""The noise ops (cell_noise, value_noise, perlin, gradient_noise, turbulence, fbm) against values worked by hand,
 Ken Perlin's reference, and each other, on the interpreter (float32, float64) and GL.
 
 Error bounds used below (u = 2⁻²⁴, the float32 unit roundoff), derived in texgraph/ops/noise.py:
-- at a float32 point, float32 vs float64: perlin ≤ 550u, value noise ≤ 52u (first-order bounds
+- at a float32 point, float32 vs float64: perlin and gradient_noise ≤ 550u, value noise ≤ 52u (first-order bounds
   over the ops' arithmetic; the fractional part p − ⌊p⌋ is exact, so the bound does not grow with
   |p|);
 - octave sums with power-of-two frequencies scale points exactly, so turbulence and fBm add at most
@@ -186,23 +186,145 @@ def test_perlin_worked_by_hand(gl_context):
     assert want[1] == 0.146484375 and want[2] == 0.0  # the reference's own values there
 
 
+# ---------------------------------------------------------------- hashed gradient noise
+def perlin_grad_int(h: int, x: float, y: float, z: float) -> float:
+    """Perlin's grad(h, x, y, z) for h in 0..15: one of his 12 (+4) cube-edge directions · (x, y, z)."""
+    u = x if h < 8 else y
+    v = y if h < 4 else (x if h in (12, 14) else z)
+    return (-u if h & 1 else u) + (-v if h & 2 else v)
+
+
+def gradient_ref(x: float, y: float, z: float) -> float:
+    """gradient_noise in plain Python: the corner (i, j, k)'s gradient is picked by the top 4 bits
+    of pcg3d(i, j, k).x, then Perlin's fade and trilinear lerps."""
+    i, j, k = (cell_int(c) for c in (x, y, z))
+    fx, fy, fz = (c - math.floor(c) for c in (x, y, z))
+    w = [fade(t) for t in (fx, fy, fz)]
+    total = 0.0
+    for a in (0, 1):
+        for b in (0, 1):
+            for c in (0, 1):
+                h = pcg3d_int((i + a) & M32, (j + b) & M32, (k + c) & M32)[0] >> 28
+                weight = (w[0] if a else 1 - w[0]) * (w[1] if b else 1 - w[1]) * (w[2] if c else 1 - w[2])
+                total += weight * perlin_grad_int(h, fx - a, fy - b, fz - c)
+    return total
+
+
+def gradient_y_axis(y: float) -> float:
+    """gradient_noise(0, y, 0) for 0 ≤ y < 1, by hand: only the corners (0, 0, 0) and (0, 1, 0)
+    weigh, and only their gradients' y components g0, g1 (±1 or 0) reach the dot product:
+    pcg3d(0, 0, 0).x's top bits are 9 (direction (0, −1, ±1): g0 = −1) and pcg3d(0, 1, 0).x's are
+    1 (direction (−1, 1, 0): g1 = 1)."""
+    def gy(h: int) -> int:
+        if h < 4:
+            return -1 if h & 2 else 1
+        return 0 if h < 8 else (-1 if h & 1 else 1)
+    g0, g1 = (gy(pcg3d_int(0, c, 0)[0] >> 28) for c in (0, 1))
+    assert (g0, g1) == (-1, 1)
+    return g0 * y + fade(y) * (g1 * (y - 1) - g0 * y)
+
+
+GRADIENT_POINTS = [(0.0, 0.125, 0.0), (0.0, 0.5, 0.0), (0.0, 0.9, 0.0), (0.3, 0.7, 0.2), (-0.3, 0.7, -2.2),
+                   (-7.25, -0.5, 1e5 + 0.375), (123456.5, -98765.25, 0.125), (3.14, 42.5, 7.25), (-4.2, -10.0, -6.0)]
+
+
+def test_gradient_noise_worked_by_hand(gl_context):
+    ys = [0.125, 0.25, 0.5, 0.75, 0.9]
+    assert [gradient_y_axis(y) for y in ys] == pytest.approx([gradient_ref(0.0, y, 0.0) for y in ys], abs=1e-15)
+    assert gradient_y_axis(0.5) == -0.5 + 0.5 * (-0.5 + 0.5) and gradient_y_axis(0.25) == -0.25 - fade(0.25) * 0.5
+    pts = GRADIENT_POINTS + LATTICE_POINTS
+    want = [gradient_ref(*p) for p in GRADIENT_POINTS] + [0.0] * len(LATTICE_POINTS)  # 0 at a lattice point
+    s = sample("gradient_noise(q)", pts)
+    np.testing.assert_allclose(s.f64, want, rtol=0, atol=1e-14)
+    at_f32 = [gradient_ref(*(float(np.float32(c)) for c in p)) for p in GRADIENT_POINTS] + [0.0] * len(LATTICE_POINTS)
+    np.testing.assert_allclose(s.f32, at_f32, rtol=0, atol=E_PERLIN)
+    assert_gl_agrees(s.gl, s.f32, E_PERLIN)
+    assert np.all(s.f32[len(GRADIENT_POINTS):] == 0) and np.all(s.gl[len(GRADIENT_POINTS):] == 0)
+    assert len({round(v, 6) for v in want[:len(GRADIENT_POINTS)]}) == len(GRADIENT_POINTS)  # not a constant
+
+
+def test_gradient_noise_is_not_perlins_table_but_has_his_statistics():
+    rng = np.random.default_rng(8)
+    p = rng.uniform(-300, 300, (200000, 3))
+    g, q = noise.gradient_noise(p), noise.perlin(p)
+    assert np.max(np.abs(g - q)) > 0.5  # another lattice
+    assert abs(np.mean(np.abs(g)) - noise.ABS_MEAN["gradient"]) < 3e-3
+    assert abs(np.mean(g)) < 3e-3 and np.max(np.abs(g)) < 1.1
+    # no period of 256 cells, unlike Perlin's table
+    assert np.max(np.abs(noise.gradient_noise(p + 256.0) - g)) > 0.5
+    assert np.max(np.abs(noise.perlin(p + 256.0) - q)) < 1e-9
+
+
+def test_gradient_noise_gradient_matches_central_differences():
+    rng = np.random.default_rng(9)
+    p = np.concatenate([rng.uniform(-20, 20, (3000, 3)), rng.uniform(-20, 20, (500, 3)) * [1, 1, 0]])
+    h = 1e-6
+    want = np.stack([(noise.gradient_noise(p + h * e) - noise.gradient_noise(p - h * e)) / (2 * h)
+                     for e in np.eye(3)], axis=-1)
+    got = noise.gradient_noise_gradient(p)
+    # the third derivative is below 30·(2 + 4·... ) ≈ 2000 per axis: h²/6 of it, and rounding 1e-16/h
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-6)
+    assert np.max(np.abs(got)) > 1  # and it is not trivially 0
+
+
+def test_gradient_noise_on_a_lattice_plane_of_z_skips_the_upper_corners_bit_for_bit():
+    rng = np.random.default_rng(10)
+    for dt in (np.float32, np.float64):
+        xy = rng.uniform(-50, 50, (4000, 2)).astype(dt)
+        for z in (0.0, -3.0, 7.0, 1e5):
+            flat = np.concatenate([xy, np.full((len(xy), 1), z, dt)], axis=-1)
+            mixed = np.concatenate([flat, [[0.5, 0.5, 0.5]]]).astype(dt)  # one point off the plane
+            for fn in (noise.gradient_noise, noise.gradient_noise_gradient):
+                alone, among = fn(flat), fn(mixed)[:len(flat)]
+                assert alone.dtype == dt
+                np.testing.assert_array_equal(alone.view(np.uint8), among.view(np.uint8))  # the same bits
+
+
+def test_gradient_noise_hard_inputs():
+    # negative coordinates, beyond float32's integers (sampled at lattice points: 0), beyond the
+    # lattice's int range (the cell stops moving: still 0), and non-finite input (NaN, documented)
+    p = np.array([[-0.5, -1.25, -3.75], [2.0**24 + 2, -2.0**25, 3.0], [3e9, -5e9, 1e30], [-1e38, 1e38, 0.5]])
+    for dt in (np.float32, np.float64):
+        v = noise.gradient_noise(p.astype(dt))
+        assert v[0] == pytest.approx(gradient_ref(-0.5, -1.25, -3.75), abs=E_PERLIN)
+        assert v[1] == 0 and v[2] == 0 and np.isfinite(v[3])
+        g = noise.gradient_noise_gradient(p.astype(dt))
+        assert np.all(np.isfinite(g))
+        with np.errstate(invalid="ignore"):
+            bad = noise.gradient_noise(np.array([[np.nan, 0, 0], [np.inf, 0, 0], [0, -np.inf, 0.5]], dt))
+        assert np.all(np.isnan(bad))
+
+
+def test_fbm_and_turbulence_default_to_the_gradient_basis(gl_context):
+    p = (0.3, 0.7, 0.2)
+    want = sum(0.5**i * gradient_ref(*(c * 2**i for c in p)) for i in range(6))
+    s = sample("fbm(q)", [p])
+    assert abs(s.f64[0] - want) <= 1e-12
+    assert abs(s.f32[0] - want) <= 4 * E_PERLIN + 6 * L_PERLIN * U
+    assert_gl_agrees(s.gl, s.f32, 4 * E_PERLIN)
+    same = sample("fbm(q, basis: gradient) - fbm(q) + turbulence(q, basis: gradient) - turbulence(q)", [p])
+    assert same.f64[0] == 0 and same.f32[0] == 0
+    want = sum(abs(gradient_ref(*(c * 2**i for c in p))) / 2**i for i in range(4))
+    assert abs(sample("turbulence(q, kind: abs)", [p]).f64[0] - want) <= 1e-12
+
+
 # ---------------------------------------------------------------- turbulence and fBm
 def test_turbulence_worked_by_hand(gl_context):
     n = perlin_x_axis
     r0 = r_value(0, 0, 0)
     cases = [
         # Σ noise(2ⁱp)/2ⁱ: octaves at 0.125, 0.25, 0.5 (n(½) = 0), 1 (a lattice point)
-        ("turbulence(q)", (0.125, 0, 0), n(0.125) + n(0.25) / 2 + n(0.5) / 4),
-        ("turbulence(q, kind: abs)", (0.125, 0, 0), abs(n(0.125)) + abs(n(0.25)) / 2),
+        ("turbulence(q, basis: perlin)", (0.125, 0, 0), n(0.125) + n(0.25) / 2 + n(0.5) / 4),
+        ("turbulence(q, kind: abs, basis: perlin)", (0.125, 0, 0), abs(n(0.125)) + abs(n(0.25)) / 2),
         # frequency f: Σ noise(2ⁱf·p)/(2ⁱf)
-        ("turbulence(q, frequency: 2)", (0.0625, 0, 0), n(0.125) / 2 + n(0.25) / 4),
-        ("turbulence(q, octaves: 2)", (0.375, 0, 0), n(0.375) + n(0.75) / 2),
-        ("turbulence(q, octaves: 2, kind: abs)", (0.375, 0, 0), abs(n(0.375)) + abs(n(0.75)) / 2),
-        ("turbulence(q)", (3.0, -2.0, 5.0), 0.0),
+        ("turbulence(q, frequency: 2, basis: perlin)", (0.0625, 0, 0), n(0.125) / 2 + n(0.25) / 4),
+        ("turbulence(q, octaves: 2, basis: perlin)", (0.375, 0, 0), n(0.375) + n(0.75) / 2),
+        ("turbulence(q, octaves: 2, kind: abs, basis: perlin)", (0.375, 0, 0), abs(n(0.375)) + abs(n(0.75)) / 2),
+        ("turbulence(q, basis: perlin)", (3.0, -2.0, 5.0), 0.0),
         ("turbulence(q, basis: value)", (0, 0, 0), r0 * (1 + 1 / 2 + 1 / 4 + 1 / 8)),
         ("turbulence(q, basis: value, kind: abs, octaves: 2)", (0, 0, 0), abs(r0) * 1.5),
-        ("turbulence(q, frequency: 0)", (0.3, 0.2, 0.1), 0.0),
-        ("turbulence(q, kind: abs, octaves: 3)", (-0.3, 0.7, 2.2),
+        ("turbulence(q, frequency: 0, basis: perlin)", (0.3, 0.2, 0.1), 0.0),
+        ("turbulence(q, kind: abs, octaves: 3, basis: perlin)", (-0.3, 0.7, 2.2),
          sum(abs(ref.noise(-0.3 * 2**i, 0.7 * 2**i, 2.2 * 2**i)) / 2**i for i in range(3))),
     ]
     for expr, p, want in cases:
@@ -218,9 +340,9 @@ def test_fbm_worked_by_hand(gl_context):
     n = perlin_x_axis
     r0 = r_value(0, 0, 0)
     cases = [
-        ("fbm(q)", (0.125, 0, 0), n(0.125) + n(0.25) / 2),  # 2ⁱ·0.125 hits the lattice from i = 3
-        ("fbm(q, octaves: 3, gain: 0.25)", (0.125, 0, 0), n(0.125) + 0.25 * n(0.25)),
-        ("fbm(q, octaves: 2, lacunarity: 3)", (0.25, 0, 0), n(0.25) + 0.5 * n(0.75)),
+        ("fbm(q, basis: perlin)", (0.125, 0, 0), n(0.125) + n(0.25) / 2),  # 2ⁱ·0.125 hits the lattice from i = 3
+        ("fbm(q, octaves: 3, gain: 0.25, basis: perlin)", (0.125, 0, 0), n(0.125) + 0.25 * n(0.25)),
+        ("fbm(q, octaves: 2, lacunarity: 3, basis: perlin)", (0.25, 0, 0), n(0.25) + 0.5 * n(0.75)),
         ("fbm(q, basis: value)", (0, 0, 0), r0 * sum(0.5**i for i in range(6))),
         ("fbm(q, octaves: 2, basis: value, gain: 2)", (0.5, 0, 0),
          (r0 + r_value(1, 0, 0)) / 2 + 2 * r_value(1, 0, 0)),
@@ -246,9 +368,9 @@ def test_octave_sums_match_their_definition_in_float64():
     rng = np.random.default_rng(11)
     p = rng.uniform(-50, 50, (40, 3))
     points = [tuple(q) for q in p]
-    t = sample("turbulence(q, octaves: 5, kind: abs, frequency: 1.5)", points)
+    t = sample("turbulence(q, octaves: 5, kind: abs, frequency: 1.5, basis: perlin)", points)
     np.testing.assert_allclose(t.f64, _turbulence_ref(p, 5, 1.5, True), rtol=0, atol=1e-12)
-    f = sample("fbm(q, octaves: 4, lacunarity: 1.9, gain: 0.6)", points)
+    f = sample("fbm(q, octaves: 4, lacunarity: 1.9, gain: 0.6, basis: perlin)", points)
     np.testing.assert_allclose(f.f64, _fbm_ref(p, 4, 1.9, 0.6), rtol=0, atol=1e-12)
     assert_gl_agrees(t.gl, t.f32, 16 * E_PERLIN)  # GL's native loops against the expansion
     assert_gl_agrees(f.gl, f.f32, 16 * E_PERLIN)
@@ -266,6 +388,8 @@ LARGE_CASES = [  # expression, float32 evaluation bound, Lipschitz constant
     ("turbulence(q, octaves: 5)", 2 * E_PERLIN + 5 * 2 * U, 5 * L_PERLIN),
     ("turbulence(q, octaves: 5, kind: abs, basis: value)", 2 * E_VALUE + 5 * 2 * U, 5 * L_VALUE),
     ("fbm(q, octaves: 6)", 2 * E_PERLIN + 6 * 2 * U, 6 * L_PERLIN),
+    ("gradient_noise(q)", E_PERLIN, L_PERLIN),
+    ("fbm(q, octaves: 6, basis: perlin)", 2 * E_PERLIN + 6 * 2 * U, 6 * L_PERLIN),
 ]
 
 
@@ -305,7 +429,7 @@ def test_noise_at_1e5_from_float32_points_within_lipschitz_bound(expr, bound, li
 def test_domain_warping_and_math_of_turbulence_compose(gl_context):
     rng = np.random.default_rng(5)
     pts = [tuple(p) for p in np.round(rng.uniform(-8, 8, (24, 3)), 3)]
-    s = sample("perlin(q + 0.5 * turbulence(q, octaves: 3))", pts)
+    s = sample("perlin(q + 0.5 * turbulence(q, octaves: 3, basis: perlin))", pts)
     for p, got in zip(pts, s.f64):
         t = sum(ref.noise(*(np.array(p) * 2**i)) / 2**i for i in range(3))
         assert abs(got - ref.noise(*(np.array(p) + 0.5 * t))) <= 1e-12
@@ -315,7 +439,7 @@ def test_domain_warping_and_math_of_turbulence_compose(gl_context):
     dwarp = dq + 0.5 * (2 * E_PERLIN + 6 * U + 3 * L_PERLIN * dq) + 10 * U
     assert np.max(np.abs(s.f32 - s.f64)) <= E_PERLIN + L_PERLIN * dwarp
     assert_gl_agrees(s.gl, s.f32, E_PERLIN)
-    s = sample("0.5 + 0.5 * sin(6 * turbulence(q, kind: abs))", pts[:8])
+    s = sample("0.5 + 0.5 * sin(6 * turbulence(q, kind: abs, basis: perlin))", pts[:8])
     want = [0.5 + 0.5 * math.sin(6 * sum(abs(ref.noise(*(np.array(p) * 2**i))) / 2**i for i in range(4)))
             for p in pts[:8]]
     np.testing.assert_allclose(s.f64, want, rtol=0, atol=1e-12)
@@ -325,8 +449,8 @@ def test_domain_warping_and_math_of_turbulence_compose(gl_context):
 
 def test_frequency_lacunarity_and_gain_can_be_params(gl_context):
     g = compile_text("param f: float = 1.5\nparam gain: float = 0.4\n"
-                     "output o: float = turbulence(position * 4, frequency: f)"
-                     " + fbm(position * 4, gain: gain)",
+                     "output o: float = turbulence(position * 4, frequency: f, basis: perlin)"
+                     " + fbm(position * 4, gain: gain, basis: perlin)",
                      "p.tg").graph
     code = glsl.generate(g, "glsl330").code
     assert "uniform float tg_p_f;" in code and "uniform float tg_p_gain;" in code
@@ -364,8 +488,10 @@ def test_only_the_helpers_an_op_needs_are_emitted():
     assert "tg_perlin_perm" in perlin and "tg_pcg3d" not in perlin and "tg_value" not in perlin
     turb = _code("output o: float = turbulence(position, basis: value)")
     assert "tg_turbulence_value_noise" in turb and "tg_perlin" not in turb and "tg_fbm" not in turb
-    fbm = _code("output o: float = fbm(position)")
+    fbm = _code("output o: float = fbm(position, basis: perlin)")
     assert "tg_fbm_perlin" in fbm and "tg_turbulence" not in fbm and "tg_pcg3d" not in fbm
+    default = _code("output o: float = fbm(position)")  # the hashed gradient basis: no table
+    assert "tg_fbm_gradient_noise" in default and "tg_perlin" not in default and "tg_pcg3d" in default
     cell = _code("output o: float = cell_noise(position)")
     assert "tg_value" not in cell and "tg_perlin" not in cell
 
@@ -380,5 +506,7 @@ def test_noise_glsl_validates_on_every_target():
     g = compile_text("param f: float = 2.0\nlet p = position * 8 - 4\n"
                      "output a: float = perlin(p) + value_noise(p) + cell_noise(p)\n"
                      "output b: float = turbulence(p, kind: abs, frequency: f) + turbulence(p, basis: value)"
-                     " + fbm(p, basis: value) + fbm(p, gain: f, lacunarity: 1.9)\n", "v.tg").graph
+                     " + fbm(p, basis: value) + fbm(p, gain: f, lacunarity: 1.9)\n"
+                     "output c: float = gradient_noise(p) + fbm(p, basis: perlin) + dx(gradient_noise(p))"
+                     " + fbm(p, filter: box)\n", "v.tg").graph
     validate_glsl(g)

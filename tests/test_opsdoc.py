@@ -76,7 +76,7 @@ def test_docs_derivatives_md_holds_the_generated_rules_table():
 # Internal ops with no syntax of their own, whose rules the table need not show (the derive pass
 # lowers dx, dy and filterwidth; the others are built by rules, the scene pass or the resolver).
 UNSHOWN = {"const", "input", "param", "to_float", "dx", "dy", "filterwidth", "select_lt", "perlin_gradient",
-           "value_noise_gradient", "effect", "region"}
+           "value_noise_gradient", "gradient_noise_gradient", "effect", "region"}
 
 
 def test_every_primitive_states_its_derivative_rule_for_the_table():

@@ -40,6 +40,7 @@ INTERNAL_SYNTAX = {
     # derivative rules build these (docs/derivatives.md)
     "select_lt": "dx(min(uv.x * 3, uv.y)) * 24", "perlin_gradient": "dx(perlin(position * 3)) * 24",
     "value_noise_gradient": "dy(value_noise(position * 3 + (0.25, 0.5, 0.75))) * 24",
+    "gradient_noise_gradient": "dy(gradient_noise(position * 3 + (0.25, 0.5, 0.75))) * 24",
 }
 # Internal ops only the scene pass builds: a whole scene file each (the scene's output is 'color').
 INTERNAL_SCENES = {

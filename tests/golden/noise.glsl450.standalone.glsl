@@ -10,6 +10,95 @@ layout(std140, set = 0, binding = 0) uniform TgParams {
     float tg_p_warp;
 };
 
+// Jarzynski & Olano 2020, "Hash Functions for GPU Rendering": 32-bit unsigned, wraps like numpy.
+uvec3 tg_pcg3d(uvec3 v) {
+    v = v * 1664525u + 1013904223u;
+    v.x += v.y * v.z; v.y += v.z * v.x; v.z += v.x * v.y;
+    v ^= v >> 16u;
+    v.x += v.y * v.z; v.y += v.z * v.x; v.z += v.x * v.y;
+    return v;
+}
+
+// Lattice cell of a floored point: clamped into int range (int() of larger floats is undefined
+// in GLSL), then the same bits as uint.
+uvec3 tg_lattice(vec3 i) { return uvec3(ivec3(clamp(i, -2147483648.0, 2147483520.0))); }
+
+// Hashed gradient noise: Perlin's improved noise with the corner gradient picked by the top 4 bits
+// of pcg3d(corner).x instead of his permutation table (integer arithmetic, no array reads).
+// The signs are flipped by the bits (the same bits as negation).
+float tg_gradient_noise_g(uvec3 c, vec3 d) {
+    uint h = tg_pcg3d(c).x >> 28u;
+    float u = h < 8u ? d.x : d.y;
+    float v = h < 4u ? d.y : (h == 12u || h == 14u ? d.x : d.z);
+    return uintBitsToFloat(floatBitsToUint(u) ^ (h << 31u)) + uintBitsToFloat(floatBitsToUint(v) ^ ((h >> 1u) << 31u));
+}
+float tg_gradient_noise_lerp(float t, float a, float b) { return a + t * (b - a); }
+// an x edge of the cell: two corners' gradient terms blended by the fade s
+float tg_gradient_noise_x(uvec3 c0, uvec3 c1, vec3 d, float s) {
+    return tg_gradient_noise_lerp(s, tg_gradient_noise_g(c0, d), tg_gradient_noise_g(c1, d - vec3(1.0, 0.0, 0.0)));
+}
+float tg_gradient_noise(vec3 p) {
+    vec3 i = floor(p);
+    vec3 f = p - i;
+    vec3 s = f * f * f * (f * (f * 6.0 - 15.0) + 10.0);
+    uvec3 c = tg_lattice(i), d = c + 1u;
+    float y0 = tg_gradient_noise_lerp(s.y, tg_gradient_noise_x(c, uvec3(d.x, c.y, c.z), f, s.x),
+        tg_gradient_noise_x(uvec3(c.x, d.y, c.z), uvec3(d.x, d.y, c.z), f - vec3(0.0, 1.0, 0.0), s.x));
+    // on a lattice plane of z (a 2D bake's z = 0) the upper corners weigh 0: the lower face's value
+    if (s.z == 0.0) return y0;
+    float y1 = tg_gradient_noise_lerp(s.y,
+        tg_gradient_noise_x(uvec3(c.x, c.y, d.z), uvec3(d.x, c.y, d.z), f - vec3(0.0, 0.0, 1.0), s.x),
+        tg_gradient_noise_x(uvec3(c.x, d.y, d.z), d, f - vec3(0.0, 1.0, 1.0), s.x));
+    return tg_gradient_noise_lerp(s.z, y0, y1);
+}
+
+// sum of noise(2^i f p) / (2^i f), i < octaves; frequency 0 gives 0 (as x / 0 does)
+float tg_turbulence_gradient_noise(vec3 p, int octaves, float f, bool absolute) {
+    float sum = 0.0, amp = f == 0.0 ? 0.0 : 1.0 / f;
+    for (int i = 0; i < octaves; ++i) {
+        float n = tg_gradient_noise(f * p);
+        sum += amp * (absolute ? abs(n) : n);
+        f *= 2.0; amp *= 0.5;
+    }
+    return sum;
+}
+
+// r(i, j, k) in [-1, 1): the top 24 bits of the hash, exactly.
+float tg_value_r(uvec3 c) { return float(tg_pcg3d(c).x >> 8u) * (1.0 / 8388608.0) - 1.0; }
+// The cubic weight w(t) = 2|t|^3 - 3t^2 + 1, for |t| in [0, 1].
+vec3 tg_value_w(vec3 t) { return (2.0 * t - 3.0) * t * t + 1.0; }
+float tg_value_noise(vec3 p) {
+    vec3 i = floor(p);
+    vec3 f = p - i;
+    vec3 w0 = tg_value_w(f), w1 = tg_value_w(1.0 - f);
+    uvec3 c = tg_lattice(i), d = c + 1u;
+    float x00 = w0.x * tg_value_r(c) + w1.x * tg_value_r(uvec3(d.x, c.y, c.z));
+    float x10 = w0.x * tg_value_r(uvec3(c.x, d.y, c.z)) + w1.x * tg_value_r(uvec3(d.x, d.y, c.z));
+    float x01 = w0.x * tg_value_r(uvec3(c.x, c.y, d.z)) + w1.x * tg_value_r(uvec3(d.x, c.y, d.z));
+    float x11 = w0.x * tg_value_r(uvec3(c.x, d.y, d.z)) + w1.x * tg_value_r(d);
+    return w0.z * (w0.y * x00 + w1.y * x10) + w1.z * (w0.y * x01 + w1.y * x11);
+}
+
+// sum of gain^i noise(lacunarity^i p), i < octaves
+float tg_fbm_value_noise(vec3 p, int octaves, float lacunarity, float gain) {
+    float sum = 0.0, amp = 1.0, f = 1.0;
+    for (int i = 0; i < octaves; ++i) {
+        sum += amp * tg_value_noise(f * p);
+        f *= lacunarity; amp *= gain;
+    }
+    return sum;
+}
+
+// sum of gain^i noise(lacunarity^i p), i < octaves
+float tg_fbm_gradient_noise(vec3 p, int octaves, float lacunarity, float gain) {
+    float sum = 0.0, amp = 1.0, f = 1.0;
+    for (int i = 0; i < octaves; ++i) {
+        sum += amp * tg_gradient_noise(f * p);
+        f *= lacunarity; amp *= gain;
+    }
+    return sum;
+}
+
 // Ken Perlin's improved noise (2002) and his permutation table
 const int tg_perlin_perm[256] = int[256](151,160,137,91,90,15,131,13,201,95,96,53,194,233,7,225,140,36,
 103,30,69,142,8,99,37,240,21,10,23,190,6,148,247,120,234,75,0,26,197,62,94,252,219,203,117,35,11,32,57,
@@ -59,55 +148,6 @@ float tg_turbulence_perlin(vec3 p, int octaves, float f, bool absolute) {
     return sum;
 }
 
-// Jarzynski & Olano 2020, "Hash Functions for GPU Rendering": 32-bit unsigned, wraps like numpy.
-uvec3 tg_pcg3d(uvec3 v) {
-    v = v * 1664525u + 1013904223u;
-    v.x += v.y * v.z; v.y += v.z * v.x; v.z += v.x * v.y;
-    v ^= v >> 16u;
-    v.x += v.y * v.z; v.y += v.z * v.x; v.z += v.x * v.y;
-    return v;
-}
-
-// Lattice cell of a floored point: clamped into int range (int() of larger floats is undefined
-// in GLSL), then the same bits as uint.
-uvec3 tg_lattice(vec3 i) { return uvec3(ivec3(clamp(i, -2147483648.0, 2147483520.0))); }
-
-// r(i, j, k) in [-1, 1): the top 24 bits of the hash, exactly.
-float tg_value_r(uvec3 c) { return float(tg_pcg3d(c).x >> 8u) * (1.0 / 8388608.0) - 1.0; }
-// The cubic weight w(t) = 2|t|^3 - 3t^2 + 1, for |t| in [0, 1].
-vec3 tg_value_w(vec3 t) { return (2.0 * t - 3.0) * t * t + 1.0; }
-float tg_value_noise(vec3 p) {
-    vec3 i = floor(p);
-    vec3 f = p - i;
-    vec3 w0 = tg_value_w(f), w1 = tg_value_w(1.0 - f);
-    uvec3 c = tg_lattice(i), d = c + 1u;
-    float x00 = w0.x * tg_value_r(c) + w1.x * tg_value_r(uvec3(d.x, c.y, c.z));
-    float x10 = w0.x * tg_value_r(uvec3(c.x, d.y, c.z)) + w1.x * tg_value_r(uvec3(d.x, d.y, c.z));
-    float x01 = w0.x * tg_value_r(uvec3(c.x, c.y, d.z)) + w1.x * tg_value_r(uvec3(d.x, c.y, d.z));
-    float x11 = w0.x * tg_value_r(uvec3(c.x, d.y, d.z)) + w1.x * tg_value_r(d);
-    return w0.z * (w0.y * x00 + w1.y * x10) + w1.z * (w0.y * x01 + w1.y * x11);
-}
-
-// sum of gain^i noise(lacunarity^i p), i < octaves
-float tg_fbm_value_noise(vec3 p, int octaves, float lacunarity, float gain) {
-    float sum = 0.0, amp = 1.0, f = 1.0;
-    for (int i = 0; i < octaves; ++i) {
-        sum += amp * tg_value_noise(f * p);
-        f *= lacunarity; amp *= gain;
-    }
-    return sum;
-}
-
-// sum of gain^i noise(lacunarity^i p), i < octaves
-float tg_fbm_perlin(vec3 p, int octaves, float lacunarity, float gain) {
-    float sum = 0.0, amp = 1.0, f = 1.0;
-    for (int i = 0; i < octaves; ++i) {
-        sum += amp * tg_perlin(f * p);
-        f *= lacunarity; amp *= gain;
-    }
-    return sum;
-}
-
 float tg_cell_noise(vec3 p) { return float(tg_pcg3d(tg_lattice(floor(p))).x >> 8u) * (1.0 / 16777216.0); }
 
 // (floor x + floor y + floor z) mod 2, summed as parities so that it is exact at any magnitude.
@@ -127,21 +167,21 @@ float tg_gradient(vec3 p, vec3 a) {
 float tg_out_height(vec3 tg_in_position) {
     vec3 t5 = vec3(tg_p_scale);
     vec3 t6 = (tg_in_position * t5);
-    float t8 = tg_turbulence_perlin(t6, 3, 1.0, false);
+    float t8 = tg_turbulence_gradient_noise(t6, 3, 1.0, false);
     vec3 t10 = (t6 + vec3(3.1, 1.7, 0.0));
     float t12 = tg_fbm_value_noise(t10, 3, 2.0, 0.5);
     vec3 t13 = vec3(t8, t12, 0.0);
     vec3 t14 = vec3(tg_p_warp);
     vec3 t15 = (t14 * t13);
     vec3 t16 = (t6 + t15);
-    float t19 = tg_fbm_perlin(t16, 4, 2.1, 0.45);
+    float t19 = tg_fbm_gradient_noise(t16, 4, 2.1, 0.45);
     return t19;
 }
 
 vec3 tg_out_albedo(vec3 tg_in_position) {
     vec3 t5 = vec3(tg_p_scale);
     vec3 t6 = (tg_in_position * t5);
-    float t8 = tg_turbulence_perlin(t6, 3, 1.0, false);
+    float t8 = tg_turbulence_gradient_noise(t6, 3, 1.0, false);
     vec3 t10 = (t6 + vec3(3.1, 1.7, 0.0));
     float t12 = tg_fbm_value_noise(t10, 3, 2.0, 0.5);
     vec3 t13 = vec3(t8, t12, 0.0);

@@ -67,7 +67,36 @@ float tg_perlin(vec3 p) {
         tg_perlin_x(ab + 1, bb + 1, f - vec3(0.0, 1.0, 1.0), s.x));
     return tg_perlin_lerp(s.z, y0, y1);
 }
-//! helper turbulence over perlin value_noise
+//! helper gradient_noise needs pcg3d lattice
+// Hashed gradient noise: Perlin's improved noise with the corner gradient picked by the top 4 bits
+// of pcg3d(corner).x instead of his permutation table (integer arithmetic, no array reads).
+// The signs are flipped by the bits (the same bits as negation).
+float tg_gradient_noise_g(uvec3 c, vec3 d) {
+    uint h = tg_pcg3d(c).x >> 28u;
+    float u = h < 8u ? d.x : d.y;
+    float v = h < 4u ? d.y : (h == 12u || h == 14u ? d.x : d.z);
+    return uintBitsToFloat(floatBitsToUint(u) ^ (h << 31u)) + uintBitsToFloat(floatBitsToUint(v) ^ ((h >> 1u) << 31u));
+}
+float tg_gradient_noise_lerp(float t, float a, float b) { return a + t * (b - a); }
+// an x edge of the cell: two corners' gradient terms blended by the fade s
+float tg_gradient_noise_x(uvec3 c0, uvec3 c1, vec3 d, float s) {
+    return tg_gradient_noise_lerp(s, tg_gradient_noise_g(c0, d), tg_gradient_noise_g(c1, d - vec3(1.0, 0.0, 0.0)));
+}
+float tg_gradient_noise(vec3 p) {
+    vec3 i = floor(p);
+    vec3 f = p - i;
+    vec3 s = f * f * f * (f * (f * 6.0 - 15.0) + 10.0);
+    uvec3 c = tg_lattice(i), d = c + 1u;
+    float y0 = tg_gradient_noise_lerp(s.y, tg_gradient_noise_x(c, uvec3(d.x, c.y, c.z), f, s.x),
+        tg_gradient_noise_x(uvec3(c.x, d.y, c.z), uvec3(d.x, d.y, c.z), f - vec3(0.0, 1.0, 0.0), s.x));
+    // on a lattice plane of z (a 2D bake's z = 0) the upper corners weigh 0: the lower face's value
+    if (s.z == 0.0) return y0;
+    float y1 = tg_gradient_noise_lerp(s.y,
+        tg_gradient_noise_x(uvec3(c.x, c.y, d.z), uvec3(d.x, c.y, d.z), f - vec3(0.0, 0.0, 1.0), s.x),
+        tg_gradient_noise_x(uvec3(c.x, d.y, d.z), d, f - vec3(0.0, 1.0, 1.0), s.x));
+    return tg_gradient_noise_lerp(s.z, y0, y1);
+}
+//! helper turbulence over perlin value_noise gradient_noise
 // sum of noise(2^i f p) / (2^i f), i < octaves; frequency 0 gives 0 (as x / 0 does)
 float tg_turbulence_$F(vec3 p, int octaves, float f, bool absolute) {
     float sum = 0.0, amp = f == 0.0 ? 0.0 : 1.0 / f;
@@ -78,7 +107,7 @@ float tg_turbulence_$F(vec3 p, int octaves, float f, bool absolute) {
     }
     return sum;
 }
-//! helper fbm over perlin value_noise
+//! helper fbm over perlin value_noise gradient_noise
 // sum of gain^i noise(lacunarity^i p), i < octaves
 float tg_fbm_$F(vec3 p, int octaves, float lacunarity, float gain) {
     float sum = 0.0, amp = 1.0, f = 1.0;
@@ -88,7 +117,7 @@ float tg_fbm_$F(vec3 p, int octaves, float lacunarity, float gain) {
     }
     return sum;
 }
-//! helper octaves over perlin value_noise
+//! helper octaves over perlin value_noise gradient_noise
 // fbm and turbulence with filter: box, the expansion's operations in order: octave i is faded by
 // a = clamp(2 - f w / 0.5, 0, 1) to its mean (0 signed, `mean` for |noise|); its noise is computed
 // only where a > 0, and a signed sum ends at the first octave faded out (with lacunarity >= 1 every
@@ -169,4 +198,36 @@ vec3 tg_value_noise_gradient(vec3 p) {
     vec4 x11 = tg_value_dblend(w0.x, w1.x, kx, tg_value_corner(uvec3(c.x, d.y, d.z)), tg_value_corner(d));
     vec4 y0 = tg_value_dblend(w0.y, w1.y, ky, x00, x10), y1 = tg_value_dblend(w0.y, w1.y, ky, x01, x11);
     return tg_value_dblend(w0.z, w1.z, kz, y0, y1).xyz;
+}
+//! helper gradient_noise_gradient needs gradient_noise
+// the corner's gradient direction (two signed unit axes, as tg_perlin_gdir) and its term
+vec4 tg_gradient_noise_corner(uvec3 c, vec3 d) {
+    uint h = tg_pcg3d(c).x >> 28u;
+    vec3 u = h < 8u ? vec3(1.0, 0.0, 0.0) : vec3(0.0, 1.0, 0.0);
+    vec3 v = h < 4u ? vec3(0.0, 1.0, 0.0) : (h == 12u || h == 14u ? vec3(1.0, 0.0, 0.0) : vec3(0.0, 0.0, 1.0));
+    return vec4(((h & 1u) == 0u ? u : -u) + ((h & 2u) == 0u ? v : -v), tg_gradient_noise_g(c, d));
+}
+vec4 tg_gradient_noise_dlerp(float s, vec3 ds, vec4 a, vec4 b) { return a + s * (b - a) + vec4(ds * (b.w - a.w), 0.0); }
+// the analytic gradient of tg_gradient_noise, as tg_perlin_gradient's; on a lattice plane of z
+// (fade and slope 0 there) the lower face's alone
+vec3 tg_gradient_noise_gradient(vec3 p) {
+    vec3 i = floor(p);
+    vec3 f = p - i;
+    vec3 s = f * f * f * (f * (f * 6.0 - 15.0) + 10.0);
+    vec3 g = f - 1.0;
+    vec3 ds = 30.0 * f * f * g * g;
+    uvec3 c = tg_lattice(i), d = c + 1u;
+    vec3 dx = vec3(ds.x, 0.0, 0.0), dy = vec3(0.0, ds.y, 0.0), dz = vec3(0.0, 0.0, ds.z);
+    vec4 x00 = tg_gradient_noise_dlerp(s.x, dx, tg_gradient_noise_corner(c, f),
+        tg_gradient_noise_corner(uvec3(d.x, c.y, c.z), vec3(g.x, f.y, f.z)));
+    vec4 x10 = tg_gradient_noise_dlerp(s.x, dx, tg_gradient_noise_corner(uvec3(c.x, d.y, c.z), vec3(f.x, g.y, f.z)),
+        tg_gradient_noise_corner(uvec3(d.x, d.y, c.z), vec3(g.x, g.y, f.z)));
+    vec4 y0 = tg_gradient_noise_dlerp(s.y, dy, x00, x10);
+    if (s.z == 0.0 && ds.z == 0.0) return y0.xyz;
+    vec4 x01 = tg_gradient_noise_dlerp(s.x, dx, tg_gradient_noise_corner(uvec3(c.x, c.y, d.z), vec3(f.x, f.y, g.z)),
+        tg_gradient_noise_corner(uvec3(d.x, c.y, d.z), vec3(g.x, f.y, g.z)));
+    vec4 x11 = tg_gradient_noise_dlerp(s.x, dx, tg_gradient_noise_corner(uvec3(c.x, d.y, d.z), vec3(f.x, g.y, g.z)),
+        tg_gradient_noise_corner(d, g));
+    vec4 y1 = tg_gradient_noise_dlerp(s.y, dy, x01, x11);
+    return tg_gradient_noise_dlerp(s.z, dz, y0, y1).xyz;
 }

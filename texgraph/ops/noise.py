@@ -1,4 +1,5 @@
-"""Noise ops: integer-hashed lattice noise, Ken Perlin's improved noise, turbulence and fBm.
+"""Noise ops: integer-hashed lattice noise, Ken Perlin's improved noise, the hashed gradient noise
+(his noise on the pcg3d lattice hash: the default basis of fbm and turbulence), turbulence and fBm.
 
 Lattice values come from the pcg3d integer hash (Jarzynski & Olano 2020, "Hash Functions for GPU
 Rendering") on 32-bit unsigned ints, so both backends get identical bits.  A point's lattice cell is
@@ -29,6 +30,7 @@ import numpy as np
 
 from ..ir import Node, NodeBuilder
 from ..types import BOOL, FLOAT, VEC3
+from . import precision as P
 from .registry import PIECEWISE_CONSTANT, composite, not_differentiable, op
 
 F = "noise"
@@ -157,6 +159,64 @@ def perlin(p: np.ndarray) -> np.ndarray:
                           _lerp(u, _grad(P[ab + 1], fx, gy, gz), _grad(P[bb + 1], gx, gy, gz))))
 
 
+# ---------------------------------------------------------------- hashed gradient noise
+# Perlin's improved noise with his permutation table replaced by the pcg3d hash of each corner:
+# the same fade, the same 16 gradients (picked by the top 4 bits of pcg3d(corner).x) and the same
+# trilinear lerps, in the same order.  GPUs and llvmpipe read a dynamically indexed constant
+# array slowly; integer arithmetic they do at full speed.  Where the z fade is exactly 0 (a point
+# on a lattice plane of z: a 2D bake's position.z = 0) the four upper corners carry no weight and
+# are not computed, on both backends (the value is the lower face's, bit for bit: see
+# _gradient_noise_corners for why no −0 can appear).
+_PCG_MUL, _PCG_ADD = np.uint32(1664525), np.uint32(1013904223)
+
+
+def _pcg3d_x(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """``pcg3d(...)[0]`` of coordinates already through pcg3d's first step (v·1664525 + 1013904223),
+    which the corners of a cell share: the x output only (the other two are not computed)."""
+    with np.errstate(over="ignore"):
+        x = x + y * z
+        y = y + z * x
+        z = z + x * y
+        x, y, z = x ^ (x >> np.uint32(16)), y ^ (y >> np.uint32(16)), z ^ (z >> np.uint32(16))
+        return x + y * z
+
+
+def _gradient_cell(p: np.ndarray):
+    """p's cell: offsets f and f − 1, fade s, and the corners' coordinates through pcg3d's first
+    step, lower (``lo``) and upper (``hi``) per axis: (c + 1)·a + b wraps to c·a + b + a."""
+    i = np.floor(p)
+    f = p - i
+    s = f * f * f * (f * (f * 6 - 15) + 10)
+    with np.errstate(over="ignore"):
+        lo = lattice(i) * _PCG_MUL + _PCG_ADD
+        hi = lo + _PCG_MUL
+    return f, f - 1, s, lo, hi
+
+
+def _gradient_hash(lo, hi, corner: str) -> np.ndarray:
+    """The top 4 bits of pcg3d(corner).x, the corner named by 0 (lower) or 1 (upper) per axis."""
+    x, y, z = ((hi if b == "1" else lo)[..., k] for k, b in enumerate(corner))
+    return _pcg3d_x(x, y, z) >> np.uint32(28)
+
+
+def gradient_noise(p: np.ndarray) -> np.ndarray:
+    """Hashed gradient noise: Perlin's improved noise (2002) whose corner gradients are picked by
+    the top 4 bits of ``pcg3d(corner).x`` instead of his permutation table."""
+    f, g, s, lo, hi = _gradient_cell(p)
+    fx, fy, fz = f[..., 0], f[..., 1], f[..., 2]
+    gx, gy, gz = g[..., 0], g[..., 1], g[..., 2]
+    u, v, w = s[..., 0], s[..., 1], s[..., 2]
+    h = lambda corner: _gradient_hash(lo, hi, corner)  # noqa: E731
+    y0 = _lerp(v, _lerp(u, _grad(h("000"), fx, fy, fz), _grad(h("100"), gx, fy, fz)),
+               _lerp(u, _grad(h("010"), fx, gy, fz), _grad(h("110"), gx, gy, fz)))
+    flat = w == 0
+    if flat.all():  # every point on a lattice plane of z: the upper corners weigh 0
+        return y0
+    y1 = _lerp(v, _lerp(u, _grad(h("001"), fx, fy, gz), _grad(h("101"), gx, fy, gz)),
+               _lerp(u, _grad(h("011"), fx, gy, gz), _grad(h("111"), gx, gy, gz)))
+    return np.where(flat, y0, _lerp(w, y0, y1))
+
+
 # ---------------------------------------------------------------- analytic gradients
 # Each corner (or partial sum) is a (gradient, value) pair on the last axis, (..., 4), blended as
 # the noise blends values, with the blend weights' slopes applied to the values' difference.
@@ -195,6 +255,29 @@ def perlin_gradient(p: np.ndarray) -> np.ndarray:
     return _perlin_dlerp(w, dw, 2, y0, y1)[..., :3]
 
 
+def gradient_noise_gradient(p: np.ndarray) -> np.ndarray:
+    """∇gradient_noise(p), analytic, as perlin_gradient: the trilinear blend of the corners'
+    gradients plus the fade's slope s′(t) = 30t²(t − 1)² times the blend's change along each axis
+    (on a lattice plane of z, where both the fade and its slope are 0, the lower face's alone)."""
+    f, g, s, lo, hi = _gradient_cell(p)
+    ds = 30 * f * f * g * g
+    fx, fy, fz = f[..., 0], f[..., 1], f[..., 2]
+    gx, gy, gz = g[..., 0], g[..., 1], g[..., 2]
+    u, v, w = s[..., 0], s[..., 1], s[..., 2]
+    du, dv, dw = ds[..., 0], ds[..., 1], ds[..., 2]
+    h = lambda corner: _gradient_hash(lo, hi, corner)  # noqa: E731
+    x00 = _perlin_dlerp(u, du, 0, _perlin_corner(h("000"), fx, fy, fz), _perlin_corner(h("100"), gx, fy, fz))
+    x10 = _perlin_dlerp(u, du, 0, _perlin_corner(h("010"), fx, gy, fz), _perlin_corner(h("110"), gx, gy, fz))
+    y0 = _perlin_dlerp(v, dv, 1, x00, x10)
+    flat = (w == 0) & (dw == 0)
+    if flat.all():
+        return y0[..., :3]
+    x01 = _perlin_dlerp(u, du, 0, _perlin_corner(h("001"), fx, fy, gz), _perlin_corner(h("101"), gx, fy, gz))
+    x11 = _perlin_dlerp(u, du, 0, _perlin_corner(h("011"), fx, gy, gz), _perlin_corner(h("111"), gx, gy, gz))
+    y1 = _perlin_dlerp(v, dv, 1, x01, x11)
+    return np.where(flat[..., None], y0, _perlin_dlerp(w, dw, 2, y0, y1))[..., :3]
+
+
 def _value_dblend(w0, w1, k, axis: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """w0·a + w1·b of (gradient, value) pairs, whose weights' slopes along ``axis`` are −k, +k."""
     r = w0[..., None] * a + w1[..., None] * b
@@ -230,7 +313,7 @@ def value_noise_gradient(p: np.ndarray) -> np.ndarray:
     return _value_dblend(wz0, wz1, kz, 2, y0, y1)[..., :3]
 
 
-BASIS_OPS = {"perlin": "perlin", "value": "value_noise"}  # each basis's op
+BASIS_OPS = {"perlin": "perlin", "value": "value_noise", "gradient": "gradient_noise"}  # each basis's op
 
 
 def check_octaves(attrs: dict) -> tuple[str, str] | None:
@@ -290,12 +373,41 @@ p − ⌊p⌋ is exact); a point computed in float32 adds 25.5 times its error (
    accuracy="noise",
    derivative=_chain("perlin_gradient"))
 
+op("gradient_noise", "gradient_noise(p: P) -> float",
+   """Hashed gradient noise in about [−1, 1]: Perlin's improved noise on the pcg3d lattice hash; 0 at every lattice point.
+
+Perlin's `perlin` with one change: the gradient at a lattice point c is picked by the top 4 bits
+of `pcg3d(c).x` (the integer hash of `cell_noise` and `value_noise`, the same bits on every
+backend) instead of by his permutation table, from the same 12 cube-edge directions (+4
+repeated). The fade `s(t) = 6t⁵ − 15t⁴ + 10t³`, the corner terms and the trilinear lerps are his,
+in his order, so every bound of `perlin` holds: Lipschitz constant ≤ 25.5, |n| below about 1
+(measured extremes −0.93, 0.99), mean of |n| 0.2202. Cells are `⌊p⌋` clamped to
+[−2³¹, 2³¹ − 128] as for `value_noise`; it does not repeat every 256 cells as `perlin` does.
+
+Faster than `perlin` on the GPU (no dynamically indexed array: docs/performance.md), and the
+default basis of `fbm` and `turbulence`. On a lattice plane of z (`p.z` an integer: a 2D bake's
+`position.z` is 0) the fade along z is 0 and the four upper corners are skipped on both backends,
+with the same value bit for bit. A NaN or infinite component gives NaN.
+
+Accuracy: at a float32 point, within 550·2⁻²⁴ of float64 at any magnitude (the fractional part
+p − ⌊p⌋ is exact); a point computed in float32 adds 25.5 times its error.""",
+   numpy=lambda ev, p: gradient_noise(p), glsl="tg_gradient_noise({p})", helpers=("gradient_noise",), family=F,
+   derivative_doc=('`gradient_noise(p)`', '`∇gradient_noise(p)·dp`, with its analytic gradient', ''),
+   accuracy="noise", error=P.gradient_noise_error,
+   derivative=_chain("gradient_noise_gradient"))
+
 _SECOND = "noise has first derivatives only (a derivative of a noise's derivative is not available)"
 
 op("perlin_gradient", "perlin_gradient(p: vec3) -> vec3",
    """The analytic gradient ∇perlin(p), from which derivatives of `perlin` are built.""",
    numpy=lambda ev, p: perlin_gradient(p), glsl="tg_perlin_gradient({p})", helpers=("perlin_gradient",),
    family=F, hidden=True, accuracy="noise", derivative=not_differentiable(_SECOND))
+
+op("gradient_noise_gradient", "gradient_noise_gradient(p: vec3) -> vec3",
+   """The analytic gradient ∇gradient_noise(p), from which derivatives of `gradient_noise` are built.""",
+   numpy=lambda ev, p: gradient_noise_gradient(p), glsl="tg_gradient_noise_gradient({p})",
+   helpers=("gradient_noise_gradient",), family=F, hidden=True, accuracy="noise",
+   error=P.gradient_noise_gradient_error, derivative=not_differentiable(_SECOND))
 
 op("value_noise_gradient", "value_noise_gradient(p: vec3) -> vec3",
    """The analytic gradient ∇value_noise(p), from which derivatives of `value_noise` are built.""",
@@ -315,7 +427,7 @@ FADE_SLOPE = 1.0 / FADE_START  # a = clamp(2 − t·FADE_SLOPE, 0, 1)
 # Means over many cells, measured in float64 (3.2M points each, standard error 1e-4): the value a
 # faded octave is replaced by.  Signed noise has mean 0 (Perlin's by the symmetry of its
 # gradients, value noise's by the symmetry of its lattice values about 0).
-ABS_MEAN = {"perlin": 0.2204, "value": 0.3030}
+ABS_MEAN = {"perlin": 0.2204, "value": 0.3030, "gradient": 0.2202}
 # A footprint that is NaN, infinite or above this counts as this: every octave fades to its mean.
 HUGE_FOOTPRINT = 1e30
 
@@ -380,10 +492,11 @@ def _noise_octaves_glsl(g, node, args):
 
 composite("noise_octaves",
           "noise_octaves(p: P, width: float, frequency: float, amplitude: float, lacunarity: float, gain: float, "
-          "octaves: const int = 6, kind: enum(signed|abs) = signed, basis: enum(perlin|value) = perlin) -> float",
+          "octaves: const int = 6, kind: enum(signed|abs) = signed, basis: enum(perlin|value|gradient) = gradient) -> float",
           """The octave sum of `fbm` and `turbulence` with `filter: box`, for a footprint of your own:
 `Σ amplitudeᵢ·(aᵢ·nᵢ + (1 − aᵢ)·m)` with `nᵢ = noise(frequencyᵢ·p)` (`|noise|` for `kind: abs`,
-whose mean m is 0.2204 for Perlin's and 0.3030 for value noise; 0 for signed), frequency and
+whose mean m is 0.2202 for the hashed gradient noise, 0.2204 for Perlin's and 0.3030 for value
+noise; 0 for signed), frequency and
 amplitude scaled by `lacunarity` and `gain` per octave, and the fade
 `aᵢ = clamp(2 − 2·frequencyᵢ·width, 0, 1)`: an octave is whole while it spans at most half a lattice
 cell per pixel (`width` is p's footprint, as `max(filterwidth(p))`), its mean from one cell on.
@@ -452,18 +565,20 @@ def _turbulence_glsl(g, node, args):
 
 composite("turbulence",
           "turbulence(p: P, octaves: const int = 4, kind: enum(signed|abs) = signed, "
-          "basis: enum(perlin|value) = perlin, frequency: float = 1.0, "
+          "basis: enum(perlin|value|gradient) = gradient, frequency: float = 1.0, "
           "filter: enum(point|box) = point) -> float",
           f"""Perlin's 1/f sum (Perlin 1985) of noise over `octaves` doublings of frequency.
 
-`turb(p) = Σ_{{i<octaves}} noise(2ⁱf·p) / (2ⁱf)` with f = `frequency` and noise = `basis`; `kind: abs`
+`turb(p) = Σ_{{i<octaves}} noise(2ⁱf·p) / (2ⁱf)` with f = `frequency` and noise = `basis`
+(`gradient_noise` by default, `perlin` for Ken Perlin's own table, `value_noise`); `kind: abs`
 sums `|noise|` instead (Perlin's turbulence, whose creases make marble veins). The amplitude is the
 reciprocal of each octave's frequency, so the sum scales as 1/f; `frequency: 0` gives 0.
 `octaves` is 1 to {MAX_OCTAVES}. The derivative of `kind: abs` is sign(noise) times the noise's (0
 on a crease, where the noise is 0).
 
 Accuracy: with f = 1 the octaves' points scale exactly, so at a float32 point the sum is within
-2·E + 2·2⁻²⁴ per octave of float64, E the basis's bound (550·2⁻²⁴ Perlin, 52·2⁻²⁴ value); a point
+2·E + 2·2⁻²⁴ per octave of float64, E the basis's bound (550·2⁻²⁴ gradient and Perlin, 52·2⁻²⁴
+value); a point
 computed in float32 adds `octaves` times the basis's Lipschitz constant times its error.""",
           build=_turbulence, glsl=_turbulence_glsl, family=F, accuracy="noise", check_attrs=check_octaves,
           native=_point)
@@ -486,15 +601,17 @@ def _fbm_glsl(g, node, args):
 
 composite("fbm",
           "fbm(p: P, octaves: const int = 6, lacunarity: float = 2.0, gain: float = 0.5, "
-          "basis: enum(perlin|value) = perlin, filter: enum(point|box) = point) -> float",
+          "basis: enum(perlin|value|gradient) = gradient, filter: enum(point|box) = point) -> float",
           f"""Fractional Brownian motion: `Σ_{{i<octaves}} gainⁱ · noise(lacunarityⁱ · p)`.
 
-noise = `basis`. With the defaults each octave doubles the frequency and halves the amplitude.
+noise = `basis`: `gradient_noise` by default (the hashed lattice, faster on the GPU), `perlin` for
+Ken Perlin's own permutation table, `value_noise`. With the defaults each octave doubles the
+frequency and halves the amplitude.
 `octaves` is 1 to {MAX_OCTAVES}.
 
 Accuracy: with a power-of-two lacunarity the octaves' points scale exactly, so at a float32 point
-the sum is within Σ gainⁱ·E + 2·2⁻²⁴ per octave of float64, E the basis's bound (550·2⁻²⁴ Perlin,
-52·2⁻²⁴ value); a point computed in float32 adds Σ (gain·lacunarity)ⁱ times the basis's Lipschitz
+the sum is within Σ gainⁱ·E + 2·2⁻²⁴ per octave of float64, E the basis's bound (550·2⁻²⁴
+gradient and Perlin, 52·2⁻²⁴ value); a point computed in float32 adds Σ (gain·lacunarity)ⁱ times the basis's Lipschitz
 constant times its error.""",
           build=_fbm, glsl=_fbm_glsl, family=F, accuracy="noise", check_attrs=check_octaves,
           native=_point)
