@@ -75,6 +75,21 @@ COMMANDS: dict[str, Entry] = {
                      "for every param and a choice of output, updated whenever FILE, a file it imports or a texture "
                      "it reads changes (a mistake is shown in the page, with the last good image kept). Only this "
                      "machine can connect; Ctrl-C stops."),
+    # MaterialX interchange (texgraph/mtlx/, docs/materialx.md): the optional extra texgraph[mtlx].
+    "import-mtlx": Entry("texgraph.mtlx.commands", "import_command",
+                         "Translate the node graphs of the MaterialX document FILE into a .tg file (formatted as "
+                         "texgraph fmt does): interface inputs become params, nodes lets, outputs outputs; a node "
+                         "texgraph cannot translate is an error naming it, its type and its line (docs/materialx.md)."),
+    "export-mtlx": Entry("texgraph.mtlx.commands", "export_command",
+                         "Write the outputs of the .tg FILE as a MaterialX document: one node graph of "
+                         "standard-library nodes, its params as interface inputs; an op without a MaterialX "
+                         "counterpart is an error that names it and says why. The document is checked with "
+                         "MaterialX's validator."),
+    "mtlx-crosscheck": Entry("texgraph.mtlx.commands", "crosscheck_command",
+                             "Render the MaterialX document FILE three ways: MaterialX's own generated GLSL, and "
+                             "texgraph's interpreter and GLSL of the imported graph, all on one GL context; report "
+                             "every pair's largest difference per output. Exit 3 when MaterialX's GLSL and "
+                             "texgraph's differ by more than the tolerance (docs/materialx.md)."),
 }
 
 
