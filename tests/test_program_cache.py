@@ -63,6 +63,20 @@ def test_writes_are_atomic_and_never_raise(tmp_path, monkeypatch):
     assert not (tmp_path / "other.bin").exists()
 
 
+def test_the_directory_keeps_the_entries_used_last(tmp_path):
+    import os
+
+    for i in range(6):
+        path = tmp_path / f"{i:064x}.bin"
+        path.write_bytes(b"x")
+        os.utime(path, (1000 + i, 1000 + i))
+    os.utime(tmp_path / f"{0:064x}.bin", (5000, 5000))  # used last
+    (tmp_path / ".tmp-dead.bin").write_bytes(b"half")
+    os.utime(tmp_path / ".tmp-dead.bin", (1, 1))
+    pc._trim(tmp_path, 3)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"{i:064x}.bin" for i in (0, 4, 5)]
+
+
 def test_the_cache_can_be_turned_off(monkeypatch, tmp_path):
     monkeypatch.setenv(cache.ENV_DIR, str(tmp_path))
     monkeypatch.setenv(cache.ENV_OFF, "1")

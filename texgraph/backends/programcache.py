@@ -16,7 +16,9 @@ payload; one whose header, digest, length or checksum does not match, or whose b
 driver refuses (``GL_LINK_STATUS`` false, as a driver update may cause), is ignored, the program is
 compiled from source and the entry written again.  Files are written to a temporary name and
 renamed over the entry, so a reader never sees half an entry; a directory that cannot be written
-only means nothing is kept.  Nothing here raises because of the cache.
+only means nothing is kept.  The directory keeps the :data:`MAX_ENTRIES` entries used last (a hit
+touches its entry; a write removes the least recently used beyond that).  Nothing here raises
+because of the cache.
 
 **When it is used.**  Only where the driver offers a binary format (``GL_NUM_PROGRAM_BINARY_FORMATS``
 > 0; Mesa's llvmpipe offers ``GL_PROGRAM_BINARY_FORMAT_MESA``), the context is GL 4.1 or newer
@@ -30,6 +32,7 @@ import hashlib
 import os
 import struct
 import tempfile
+import time
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -39,6 +42,7 @@ from ..io import cache
 MAGIC = b"texgraph program binary 1\n"
 _HEADER = struct.Struct("<32sIQ32s")  # key digest, binary format, payload length, payload sha256
 SUBDIR = "programs"
+MAX_ENTRIES = 256  # about 20-100 KB each on llvmpipe
 
 GL_NUM_PROGRAM_BINARY_FORMATS = 0x87FE
 GL_PROGRAM_BINARY_LENGTH = 0x8741
@@ -155,6 +159,24 @@ def _write(path: Path, data: bytes) -> None:
             os.unlink(tmp)
         except OSError:
             pass
+
+
+def _trim(folder: Path, keep: int) -> None:
+    """Remove the least recently used entries beyond ``keep`` (and stale temporary files); never raises."""
+    try:
+        entries = []
+        for p in folder.iterdir():
+            st = p.stat()
+            if p.name.startswith(".tmp-"):
+                if st.st_mtime < time.time() - 3600:  # left by a writer that died
+                    p.unlink()
+            elif p.suffix == ".bin":
+                entries.append((st.st_mtime, p))
+        entries.sort()
+        for _, p in entries[:max(0, len(entries) - keep)]:
+            p.unlink()
+    except OSError:
+        pass
 
 
 def supported(ctx) -> bool:
@@ -307,6 +329,10 @@ def program(ctx, vertex: str, fragment: str):
         loaded = _load(*entry) if entry is not None else None
         if loaded is not None:
             STATS.last = "hit"
+            try:
+                os.utime(path)  # recently used: kept when the directory is trimmed
+            except OSError:
+                pass
             return loaded
         outcome = "rejected"
     compiled = ctx.program(vertex_shader=vertex, fragment_shader=fragment)
@@ -314,4 +340,5 @@ def program(ctx, vertex: str, fragment: str):
     got = _binary(compiled.glo)
     if got is not None and _uniforms(compiled.glo) is not None:
         _write(path, encode(digest, got[0], got[1]))
+        _trim(folder, MAX_ENTRIES)
     return compiled
