@@ -355,14 +355,13 @@ def displaced(s: Soup, v: Vertices, h: np.ndarray, scale: float, moved: np.ndarr
     the face normals cross(e1, e2) (area-weighted, oriented by the base normals) of the triangles
     around it, vertices counted the same where they share base position and base normal; a zero
     sum keeps the base normal.  Triangles of zero area after moving are dropped (no NaN from them)."""
-    p64 = v.position.astype(np.float64)
+    h = np.where(np.isfinite(h), h, 0.0)  # a non-finite height moves nothing
     n64 = s.n  # float64 base normals per corner
     if moved is None:
         # Base points per corner in float64 (exact), moved by the float32 height of their vertex.
         moved_c = s.p + (scale * h[v.corner])[..., None] * n64
     else:
         moved_c = np.asarray(moved, np.float64)[v.corner]
-    del p64
     e1, e2 = moved_c[:, 1] - moved_c[:, 0], moved_c[:, 2] - moved_c[:, 0]
     face = np.cross(e1, e2)
     sign = np.where(np.einsum("ij,ij->i", face, s.n.sum(axis=1)) < 0, -1.0, 1.0)
