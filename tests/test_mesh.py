@@ -391,3 +391,22 @@ def test_singular_placement_is_refused():
     flat = np.diag([1.0, 0.0, 1.0, 1.0])
     with pytest.raises(ValueError, match="scene object 5 is not an invertible"):
         cast([_placed(TRIANGLE, flat, 5)], np.zeros((1, 3)), np.array([[0.0, 0.0, 1.0]]))
+
+
+def test_displaced_mesh_constants_and_tangents_are_finite():
+    """A displaced mesh (texgraph/scene/displace.py) keeps the Mesh contract: read-only arrays,
+    unit normals, finite per-triangle constants and tangents, no zero-area triangle."""
+    from texgraph.scene import displace
+
+    base = load_obj(str(MODELS / "sphere.obj"))
+    soup = displace.mesh_soup(base, 2)
+    v = displace.vertices(soup, np.eye(4))
+    h = np.sin(7 * v.position[:, 0].astype(np.float64))
+    m = displace.displaced(soup, v, h, 0.1)
+    assert m.count + m.dropped == 4 * base.count and m.has_uv
+    assert not m.positions.flags.writeable
+    np.testing.assert_allclose(np.linalg.norm(m.normals, axis=2), 1.0, rtol=1e-12)
+    c = constants(m)
+    for a in (c.face_normal, c.grad_u, c.grad_v, tangents(m)):
+        assert np.isfinite(a).all()
+    assert not meshes._degenerate(m.positions).any()

@@ -215,3 +215,20 @@ def test_shaders_validate(tangents, tmp_path):
             path.write_text(code)
             result = subprocess.run([validator, str(path)], capture_output=True, text=True)
             assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_gl_matches_cpu_on_a_displaced_mesh(gl_context):
+    """The torus tessellated 2 × 2 and displaced by its GL vertex stage (texgraph/scene/displace.py)
+    is an ordinary mesh to both passes: the same coverage and bounds as the example meshes."""
+    from texgraph.pipeline import compile_text
+    from texgraph.scene import displace
+
+    g = compile_text('camera c = perspective(eye: (0.7, 2.0, 4.5))\nlight l = directional(direction: (0, -1, 0))\n'
+                     'material m = surface()\nobject t = mesh("models/torus.obj", material: m, '
+                     'displacement: 0.5 + 0.5 * sin(uv.x * 60), displacement_scale: 0.08, tessellation: 2)\n',
+                     str(MODELS.parent / "scene.tg")).graph
+    o = g.scene.objects[0]
+    mesh = displace.displaced_mesh(g.scene, o, 80, 60, "gl")
+    assert mesh.count == 4 * o.mesh.count - mesh.dropped
+    camera = CAMERAS["perspective"][0]
+    _compare(camera, [PlacedMesh(mesh, np.diag([1.2, 1.2, 1.2, 1.0]), 0)], 80, 60, 0.1)

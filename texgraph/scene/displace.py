@@ -412,10 +412,11 @@ _CACHE: OrderedDict = OrderedDict()
 
 def displaced_mesh(scene, obj, width: int, height: int, mesh_pass: str) -> Mesh:
     """Object ``obj``'s displaced mesh for an image of ``width``×``height`` drawn by ``mesh_pass``
-    ('cpu': heights by the interpreter; 'gl': by the vertex stage); kept for the last few calls."""
+    ('cpu': heights by the interpreter; 'gl': by the vertex stage); kept for the last few calls.
+    Only adaptive refinement depends on the image, and only on its height (pixels are square)."""
     disp: Displacement = obj.displacement
     hgraph = scene.heights[obj.index]
-    key = (id(hgraph), obj.index, mesh_pass, height if disp.edge_pixels is not None else None, width * 0)
+    key = (id(hgraph), obj.index, mesh_pass, height if disp.edge_pixels is not None else None)
     if key in _CACHE:
         _CACHE.move_to_end(key)
         return _CACHE[key][1]

@@ -96,7 +96,7 @@ class Scene:
     materials: dict[str, Material] = field(default_factory=dict)
     objects: list[SceneObject] = field(default_factory=list)
     # The compiled height graph of each displaced object (by object index), made by the scene pass.
-    heights: dict[int, Any] = field(default_factory=dict)
+    heights: dict[int, Any] = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def meshes(self) -> list[SceneObject]:
