@@ -1,6 +1,7 @@
 """fBm of 6 octaves of Perlin noise at 1024×1024: the interpreter in float32 and float64, the GL
 backend on this machine's renderer (llvmpipe without a GPU), and the generated shader's frame time
-against a hand-written GLSL shader of the same fBm.
+against a hand-written GLSL shader of the same fBm; and the frame time of fbm's default basis (the
+hashed gradient noise, which the hand-written Perlin shader does not compute) beside them.
 
 The hand-written shader below is what a graphics programmer would write for this fBm: Ken Perlin's
 improved noise with GLSL's ``mix``, ``mod`` and vector arithmetic, and a constant octave loop.  It
@@ -26,7 +27,8 @@ from texgraph.pipeline import compile_text
 
 SIZE = 1024
 SCALE = 8.0
-SOURCE = f"output h: float = fbm(position * {SCALE}, octaves: 6)"
+SOURCE = f"output h: float = fbm(position * {SCALE}, octaves: 6, basis: perlin)"
+DEFAULT_SOURCE = f"output h: float = fbm(position * {SCALE}, octaves: 6)"  # the gradient basis
 INTERP_RUNS = 3
 GL_RUNS = 15
 SAME_IMAGE = 1e-5  # max abs difference allowed between the two shaders: float rounding of a sum ≤ 2
@@ -158,14 +160,15 @@ def run() -> str:
     generated = _Shader(ctx, generate(graph, "glsl330", standalone=True).code, fbo)
     hand = _Shader(ctx, HAND_WRITTEN, fbo)
     in_place = _Shader(ctx, HAND_WRITTEN_IN_PLACE, fbo)
-    shaders = [generated, hand, in_place]
+    default = _Shader(ctx, generate(compile_text(DEFAULT_SOURCE, "fbm.tg").graph, "glsl330", standalone=True).code, fbo)
+    shaders = [generated, hand, in_place, default]
     try:
         gen_img = generated.image()
-        shader_diff = max(float(np.max(np.abs(gen_img - s.image()))) for s in shaders[1:])
+        shader_diff = max(float(np.max(np.abs(gen_img - s.image()))) for s in shaders[1:3])
         if not shader_diff <= SAME_IMAGE:
             raise SystemExit(f"a hand-written shader computes another image (max diff {shader_diff:g})")
         interp_diff = float(np.max(np.abs(gen_img - reference)))
-        gen_t, hand_t, in_place_t = interleaved(shaders, GL_RUNS)
+        gen_t, hand_t, in_place_t, default_t = interleaved(shaders, GL_RUNS)
         whole = median_time(lambda: gl.render(graph, SIZE, SIZE), 3)
     finally:
         for s in shaders:
@@ -182,12 +185,14 @@ def run() -> str:
         ["GL, hand-written shader: draw + finish (wall)", ms(hand_t), f"{mpix / hand_t:.1f}"],
         ["GL, hand-written, `p *= 2.0` in the loop: draw + finish (wall)", ms(in_place_t), f"{mpix / in_place_t:.1f}"],
         ["GL, `gl.render` end to end: link, draw, read back (wall)", ms(whole), f"{mpix / whole:.1f}"],
+        ["GL, generated shader of fbm's default basis (`gradient`): draw + finish (wall)", ms(default_t),
+         f"{mpix / default_t:.1f}"],
     ]
     verdict = "meets" if ratio <= AIM else "misses"
     return "\n".join([
         "## fBm render time",
         "",
-        f"`{SOURCE}` at {SIZE}×{SIZE}: Perlin noise, lacunarity 2, gain 0.5. Interpreter: median of "
+        f"`{SOURCE}` at {SIZE}×{SIZE}: Perlin noise (his permutation table), lacunarity 2, gain 0.5. Interpreter: median of "
         f"{INTERP_RUNS} runs, default tiles, in CPU time of the process (it runs on one thread; other "
         f"load on the machine does not count). GL on **{renderer}**: wall time, median of {GL_RUNS} "
         "draws of each shader, interleaved (the renderer's threads share the machine, so other load "
@@ -201,7 +206,9 @@ def run() -> str:
         "(`mix`, `mod`, vector arithmetic), scaling the point by a frequency each octave. The ratio is "
         "taken against it. Written with the point doubled in place instead (`p *= 2.0`, same values), "
         f"it takes {in_place_t / hand_t:.2f}× as long here{_loop_remark(in_place_t / hand_t)}. "
-        + _agreement(shader_diff, interp_diff),
+        + _agreement(shader_diff, interp_diff)
+        + f" fbm's default basis, the hashed gradient noise (`{DEFAULT_SOURCE}`), takes "
+        f"{default_t / gen_t:.2f}× the Perlin shader's frame (docs/performance.md, noise bases).",
         "",
         "One-time GL costs, before the timed draws:",
         "",

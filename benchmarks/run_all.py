@@ -15,6 +15,7 @@ import compile_time  # noqa: E402
 import fbm  # noqa: E402
 import glsl_size  # noqa: E402
 import materialx  # noqa: E402
+import noise_basis  # noqa: E402
 import scaling  # noqa: E402
 import scene_effects  # noqa: E402
 import startup  # noqa: E402
@@ -34,7 +35,8 @@ bakes and rendering on a Dask cluster are in [docs/scale.md](scale.md) (`benchma
 
 
 def main() -> None:
-    sections = [compile_time.run(), scaling.run(), glsl_size.run(), fbm.run(), materialx.run(), scene_effects.run(),
+    sections = [compile_time.run(), scaling.run(), glsl_size.run(), fbm.run(), materialx.run(), noise_basis.run(),
+                scene_effects.run(),
                 startup.run(), startup.gl_run()]
     facts = machine_facts() + [("GL renderer", gl.renderer()),
                                ("measured", datetime.date.today().isoformat())]
@@ -48,7 +50,7 @@ def main() -> None:
         "```",
         "",
         "Each section is also a script of its own (`benchmarks/compile_time.py`, `glsl_size.py`, "
-        "`fbm.py`, `materialx.py`, `scene_effects.py`, `scaling.py`, `startup.py`) that prints its table. Ratios compare runs made in the same process; times are "
+        "`fbm.py`, `materialx.py`, `noise_basis.py`, `scene_effects.py`, `scaling.py`, `startup.py`) that prints its table. Ratios compare runs made in the same process; times are "
         "wall-clock medians. No test asserts on time.",
         "",
         table(["machine", ""], facts),

@@ -387,7 +387,9 @@ in his order, so every bound of `perlin` holds: Lipschitz constant ≤ 25.5, |n|
 Faster than `perlin` on the GPU (no dynamically indexed array: docs/performance.md), and the
 default basis of `fbm` and `turbulence`. On a lattice plane of z (`p.z` an integer: a 2D bake's
 `position.z` is 0) the fade along z is 0 and the four upper corners are skipped on both backends,
-with the same value bit for bit. A NaN or infinite component gives NaN.
+with the same value bit for bit: the interpreter then computes half the corners (a 2D bake's fBm
+takes 0.66× Perlin's time, a 3D one 1.12×); on llvmpipe, which runs both sides of a branch, only a
+z the shader compiler sees as a constant saves the work. A NaN or infinite component gives NaN.
 
 Accuracy: at a float32 point, within 550·2⁻²⁴ of float64 at any magnitude (the fractional part
 p − ⌊p⌋ is exact); a point computed in float32 adds 25.5 times its error.""",
