@@ -274,3 +274,18 @@ def test_too_many_triangles(tmp_path):
         compile_text(HEAD + line, str(tmp_path / "scene.tg"))
     assert at(e.value.diagnostics, "tessellation 64 makes 1024000 triangles, more than the 1000000", 1,
               col(line, "64)")), [(x.message, x.span) for x in e.value.diagnostics]
+
+
+def test_vertex_stage_validates(tmp_path):
+    import shutil
+    import subprocess
+
+    from texgraph.scene import meshgl
+
+    validator = shutil.which("glslangValidator")
+    assert validator, "glslangValidator is needed (Debian: glslang-tools)"
+    g = scene("object s = sphere(material: m, displacement: fbm(world_position * 2, octaves: 2) + uv.x, tessellation: 4)\n")
+    shader = tmp_path / "displace.vert"
+    shader.write_text(meshgl.displace_shader(g.scene.heights[0]))
+    result = subprocess.run([validator, str(shader)], capture_output=True, text=True)
+    assert result.returncode == 0, result.stdout + result.stderr
