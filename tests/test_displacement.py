@@ -14,7 +14,7 @@ from texgraph.backends import interp
 from texgraph.diagnostics import CompileError
 from texgraph.passes import effects
 from texgraph.pipeline import compile_text
-from texgraph.scene import displace, render
+from texgraph.scene import displace, meshgl, render
 from texgraph.scene.mesh import constants, parse_obj
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -42,7 +42,7 @@ def at(diags, message: str, line: int, col: int) -> bool:
 
 def displaced(graph, name: str, width: int = 32, height: int = 24, backend: str = "cpu"):
     o = next(o for o in graph.scene.objects if o.name == name)
-    return o, displace.displaced_mesh(graph.scene, o, width, height, backend)
+    return o, displace.displaced_mesh(graph.scene, o, width, height, backend, meshgl.displace_vertices)
 
 
 # ------------------------------------------------------------------------------ worked values

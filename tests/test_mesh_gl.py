@@ -228,7 +228,7 @@ def test_gl_matches_cpu_on_a_displaced_mesh(gl_context):
                      'displacement: 0.5 + 0.5 * sin(uv.x * 60), displacement_scale: 0.08, tessellation: 2)\n',
                      str(MODELS.parent / "scene.tg")).graph
     o = g.scene.objects[0]
-    mesh = displace.displaced_mesh(g.scene, o, 80, 60, "gl")
+    mesh = displace.displaced_mesh(g.scene, o, 80, 60, "gl", meshgl.displace_vertices)
     assert mesh.count == 4 * o.mesh.count - mesh.dropped
     camera = CAMERAS["perspective"][0]
     _compare(camera, [PlacedMesh(mesh, np.diag([1.2, 1.2, 1.2, 1.0]), 0)], 80, 60, 0.1)

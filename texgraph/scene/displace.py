@@ -18,9 +18,11 @@ from __future__ import annotations
 import math
 from collections import OrderedDict
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
+from ..backends import interp
 from ..inputs import SEEDS
 from ..ir import Graph
 from ..passes import cse, derive, expand, fold, prune
@@ -332,8 +334,6 @@ def vertices(s: Soup, matrix: np.ndarray) -> Vertices:
 def heights_cpu(height: Graph, v: Vertices, precision: str = "f32") -> np.ndarray:
     """h at every vertex by the interpreter: the vertices laid out as a small image whose
     renderer inputs are theirs (derivative seeds zero: a vertex has no footprint)."""
-    from ..backends import interp
-
     V = len(v.position)
     w = max(1, math.ceil(math.sqrt(V)))
     rows = max(1, -(-V // w))
@@ -410,10 +410,14 @@ def tessellated(obj, disp: Displacement, camera: Camera, height: int) -> tuple[S
 _CACHE: OrderedDict = OrderedDict()
 
 
-def displaced_mesh(scene, obj, width: int, height: int, mesh_pass: str) -> Mesh:
+def displaced_mesh(scene, obj, width: int, height: int, mesh_pass: str,
+                   vertex_stage: Callable[[Graph, Vertices, float], tuple[np.ndarray, np.ndarray]] | None = None
+                   ) -> Mesh:
     """Object ``obj``'s displaced mesh for an image of ``width``×``height`` drawn by ``mesh_pass``
-    ('cpu': heights by the interpreter; 'gl': by the vertex stage); kept for the last few calls.
-    Only adaptive refinement depends on the image, and only on its height (pixels are square)."""
+    ('cpu': heights by the interpreter; 'gl': by ``vertex_stage``, the GL mesh pass's
+    :func:`texgraph.scene.meshgl.displace_vertices`, passed in because that module builds on this
+    one); kept for the last few calls.  Only adaptive refinement depends on the image, and only on
+    its height (pixels are square)."""
     disp: Displacement = obj.displacement
     hgraph = scene.heights[obj.index]
     key = (id(hgraph), obj.index, mesh_pass, height if disp.edge_pixels is not None else None)
@@ -423,8 +427,9 @@ def displaced_mesh(scene, obj, width: int, height: int, mesh_pass: str) -> Mesh:
     s, _ = tessellated(obj, disp, scene.camera, height)
     v = vertices(s, obj.matrix)
     if mesh_pass == "gl":
-        from . import meshgl
-        moved, h = meshgl.displace_vertices(hgraph, v, disp.scale)
+        if vertex_stage is None:
+            raise ValueError("the GL mesh pass displaces by its vertex stage: pass vertex_stage")
+        moved, h = vertex_stage(hgraph, v, disp.scale)
         mesh = displaced(s, v, h, disp.scale, moved)
     else:
         mesh = displaced(s, v, heights_cpu(hgraph, v), disp.scale)

@@ -29,7 +29,13 @@ from functools import lru_cache
 
 import numpy as np
 
+from ..backends import gltextures as texgl
 from ..backends.gl import MAX_SIZE, context
+from ..backends.glsl import Emitter, function_name, generate
+from ..glsl import names
+from ..inputs import ALL_INPUTS
+from ..passes import effects
+from .displace import HEIGHT
 from .camera import Camera, view_projection
 from .mesh import constants, tangents as mesh_tangents
 from .meshcast import T_MIN, PlacedMesh, inverse, keys
@@ -320,11 +326,6 @@ LOCALS
 def displace_shader(height) -> str:
     """The vertex shader displacing one vertex: the height graph's function (its uniforms,
     samplers and helpers) called on the vertex's attributes, zero derivative seeds."""
-    from ..backends.glsl import function_name, generate
-    from ..glsl import names
-    from ..inputs import ALL_INPUTS
-    from .displace import HEIGHT
-
     prog = generate(height, "glsl330")
     inputs = prog.outputs[HEIGHT]
     attributes, locals_ = [], []
@@ -346,12 +347,7 @@ def displace_shader(height) -> str:
 def displace_vertices(height, v, scale: float) -> tuple[np.ndarray, np.ndarray]:
     """The displaced positions ``(V, 3)`` and heights ``(V,)`` (float32) of the vertices ``v``
     (:class:`texgraph.scene.displace.Vertices`), computed by :func:`displace_shader` on GL."""
-    import moderngl
-
-    from ..backends import gltextures as texgl
-    from ..backends.glsl import Emitter
-    from ..glsl import names
-    from ..passes import effects
+    import moderngl  # the GL binding, imported where GL is used (fast start-up of the other commands)
 
     ctx = context()
     V = len(v.position)

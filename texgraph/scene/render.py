@@ -24,7 +24,7 @@ def placed_meshes(graph: Graph, width: int | None = None, height: int | None = N
         if o.displacement is not None:
             if width is None or height is None:
                 raise ValueError("a displaced object's mesh needs the image size")
-            mesh = displace.displaced_mesh(graph.scene, o, width, height, mesh_pass)
+            mesh = displace.displaced_mesh(graph.scene, o, width, height, mesh_pass, meshgl.displace_vertices)
         else:
             mesh = o.mesh
         out.append(PlacedMesh(mesh, o.matrix, o.index))
