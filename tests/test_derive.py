@@ -159,6 +159,8 @@ SAMPLE = {
     "texture": "tex",
 }
 TEXTURE = Path(__file__).resolve().parents[1] / "examples" / "textures" / "npot_37x23.png"
+# A height map, for the ops that read one (parallax: a colour image there is a diagnostic).
+HEIGHT_TEXTURE = f'"{TEXTURE.parent / "height_16bit.tif"}" (data)'
 REDUCE = {"float": "{}", "vec2": "dot({}, vec2(1, 2))", "vec3": "dot({}, vec3(1, 2, 3))",
           "vec4": "dot({}, vec4(1, 2, 3, 4))"}
 
@@ -167,7 +169,8 @@ REDUCE = {"float": "{}", "vec2": "dot({}, vec2(1, 2))", "vec3": "dot({}, vec3(1,
 def public_case(name: str) -> tuple[str, str]:
     """The declarations an op ``name`` needs and a float expression applying it to varying arguments."""
     op = all_ops()[name]
-    head = HEAD + (f'texture tex: 2d = "{TEXTURE}"\n' if any(p.kind == "texture" for p in op.params) else "")
+    texture = HEIGHT_TEXTURE if op.family == "relief" else f'"{TEXTURE}"'
+    head = HEAD + (f"texture tex: 2d = {texture}\n" if any(p.kind == "texture" for p in op.params) else "")
     args = [f"{p.name}: {'[(0, 0.25), (0.5, 1.0), (1, 0.5)]' if p.kind == 'stops' else SAMPLE[p.type]}"
             for p in op.params if not p.has_default]
     call = f"{name}({', '.join(args)})"
@@ -210,6 +213,13 @@ def test_an_op_that_refuses_says_why_at_its_call(name, monkeypatch):
 # 'sample'): their central difference is taken with the rule's own step, half a pixel either side,
 # at which it is the rule itself, at every pixel.
 PIXEL_DIFFERENCE = {"sample"}
+# Ops whose derivative is 0 by definition, whatever the value does: `hold` keeps the footprint of
+# what it holds out of every derivative (parallax's shifted uv keeps the original uv's).
+ZERO_BY_DEFINITION = {"hold"}
+# Composites whose value goes through a `sample` nonlinearly (parallax's march: the secant of two
+# lookups): the chain rule carries sample's difference across the pixel, which no difference of
+# the whole reproduces; their derivative is checked finite here and against GL below.
+THROUGH_SAMPLE = {"parallax_march"}
 
 
 @pytest.mark.parametrize("name", DIFFERENTIABLE)
@@ -221,6 +231,13 @@ def test_every_public_op_matches_central_differences(name):
     # cannot pass by excluding them.
     g = public_graph(name)
     base = f64(g)
+    if name in ZERO_BY_DEFINITION:
+        assert not base["fx"].any() and not base["fy"].any(), name
+        return
+    if name in THROUGH_SAMPLE:
+        assert np.isfinite(base["fx"]).all() and np.isfinite(base["fy"]).all(), name
+        assert base["fx"].any() or base["fy"].any(), name  # it does vary with the pixel
+        return
     if name in PIXEL_DIFFERENCE:
         for axis, (ox, oy), size in (("x", (1, 0), W), ("y", (0, 1), H)):
             h = 0.5 / size

@@ -333,7 +333,8 @@ def _march(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
         f_prev, d_prev = f, d
     result = found[-1][1]  # the last step always hits (its depth is 1)
     for hit, offset in reversed(found[:-1]):
-        result = _select(b, hit, offset, _only2(b, result, b.op("not", (hit,), BOOL)))
+        # `only` takes a float condition (> 0 holds): 1 where step i did not hit
+        result = _select(b, hit, offset, _only2(b, result, _select(b, hit, zero, one)))
     return result
 
 
