@@ -291,7 +291,7 @@ def test_piecewise_constant_ops_are_the_ones_meant():
     # and the ops that only jump.
     zero = {name for name, o in all_ops().items() if o.derivative is PIECEWISE_CONSTANT}
     assert zero == {"const", "param", "to_float", "lt", "le", "gt", "ge", "eq", "ne", "and", "or", "not",
-                    "step", "floor", "ceil", "sign", "cell_noise", "checker"}
+                    "step", "floor", "ceil", "sign", "cell_noise", "checker", "mx_cellnoise2d", "mx_cellnoise3d"}
 
 
 # ----------------------------------------------------------------------------- seeds, directions
