@@ -14,7 +14,7 @@ from texgraph.backends import interp
 from texgraph.diagnostics import CompileError
 from texgraph.passes import effects
 from texgraph.pipeline import compile_text
-from texgraph.scene import displace, meshgl, render
+from texgraph.scene import displace, heights, meshgl, render
 from texgraph.scene.mesh import constants, parse_obj
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -42,7 +42,8 @@ def at(diags, message: str, line: int, col: int) -> bool:
 
 def displaced(graph, name: str, width: int = 32, height: int = 24, backend: str = "cpu"):
     o = next(o for o in graph.scene.objects if o.name == name)
-    return o, displace.displaced_mesh(graph.scene, o, width, height, backend, meshgl.displace_vertices)
+    stage = meshgl.displace_vertices if backend == "gl" else heights.cpu_vertex_stage
+    return o, displace.displaced_mesh(graph.scene, o, width, height, backend, stage)
 
 
 # ------------------------------------------------------------------------------ worked values
@@ -180,7 +181,7 @@ def test_cpu_and_gl_vertex_positions_agree_within_the_bound(gl, height):
     soup, _ = displace.tessellated(o, o.displacement, g.scene.camera, 24)
     v = displace.vertices(soup, o.matrix)
     hgraph = g.scene.heights[o.index]
-    p_cpu, h_cpu = displace.cpu_positions(hgraph, v, 0.3)
+    p_cpu, h_cpu = heights.cpu_positions(hgraph, v, 0.3)
     p_gl, h_gl = gl.displace_vertices(hgraph, v, 0.3)
     assert np.abs(h_gl - h_cpu).max() < 2e-5  # the height's own backend difference, small
     bound = displace.position_bound(v, h_cpu, h_gl, 0.3)

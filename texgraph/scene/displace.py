@@ -15,15 +15,12 @@ effect and the declaration that needs it).
 """
 from __future__ import annotations
 
-import math
 from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
-from ..backends import interp
-from ..inputs import SEEDS
 from ..ir import Graph
 from ..passes import cse, derive, expand, fold, prune
 from .camera import Camera
@@ -331,24 +328,6 @@ def vertices(s: Soup, matrix: np.ndarray) -> Vertices:
     return Vertices(*f32, inverse.reshape(-1, 3))
 
 
-def heights_cpu(height: Graph, v: Vertices, precision: str = "f32") -> np.ndarray:
-    """h at every vertex by the interpreter: the vertices laid out as a small image whose
-    renderer inputs are theirs (derivative seeds zero: a vertex has no footprint)."""
-    V = len(v.position)
-    w = max(1, math.ceil(math.sqrt(V)))
-    rows = max(1, -(-V // w))
-    extra = {}
-    for name, x in v.inputs().items():
-        pad = np.zeros((w * rows, x.shape[1]), np.float32)
-        pad[:V] = x
-        extra[name] = pad
-    for name, (t, _) in SEEDS.items():
-        extra[name] = np.zeros((w * rows, t.width), np.float32)
-    out = interp.evaluate(height, w, rows, outputs=[HEIGHT], precision=precision, extra=extra)[HEIGHT]
-    h = out.reshape(-1)[:V].astype(np.float64)
-    return np.where(np.isfinite(h), h, 0.0)  # a non-finite height moves nothing
-
-
 def displaced(s: Soup, v: Vertices, h: np.ndarray, scale: float, moved: np.ndarray | None = None) -> Mesh:
     """The mesh of soup ``s`` with its vertices moved to p + scale·h·n (float64; or to ``moved``,
     the GL vertex stage's float32 result), normals recomputed: each vertex's normal is the sum of
@@ -411,13 +390,14 @@ _CACHE: OrderedDict = OrderedDict()
 
 
 def displaced_mesh(scene, obj, width: int, height: int, mesh_pass: str,
-                   vertex_stage: Callable[[Graph, Vertices, float], tuple[np.ndarray, np.ndarray]] | None = None
-                   ) -> Mesh:
+                   vertex_stage: Callable[[Graph, Vertices, float], tuple[np.ndarray | None, np.ndarray]]) -> Mesh:
     """Object ``obj``'s displaced mesh for an image of ``width``×``height`` drawn by ``mesh_pass``
-    ('cpu': heights by the interpreter; 'gl': by ``vertex_stage``, the GL mesh pass's
-    :func:`texgraph.scene.meshgl.displace_vertices`, passed in because that module builds on this
-    one); kept for the last few calls.  Only adaptive refinement depends on the image, and only on
-    its height (pixels are square)."""
+    ('cpu' or 'gl'), kept for the last few calls.  ``vertex_stage(height, vertices, scale)`` gives
+    the heights at the vertices and, on GL, the moved positions (None: moved here, in float64):
+    :func:`texgraph.scene.heights.cpu_vertex_stage` (the interpreter) or
+    :func:`texgraph.scene.meshgl.displace_vertices` (the GL vertex stage), passed in by the caller
+    so that compiling a scene needs neither backend.  Only adaptive refinement depends on the
+    image, and only on its height (pixels are square)."""
     disp: Displacement = obj.displacement
     hgraph = scene.heights[obj.index]
     key = (id(hgraph), obj.index, mesh_pass, height if disp.edge_pixels is not None else None)
@@ -426,24 +406,12 @@ def displaced_mesh(scene, obj, width: int, height: int, mesh_pass: str,
         return _CACHE[key][1]
     s, _ = tessellated(obj, disp, scene.camera, height)
     v = vertices(s, obj.matrix)
-    if mesh_pass == "gl":
-        if vertex_stage is None:
-            raise ValueError("the GL mesh pass displaces by its vertex stage: pass vertex_stage")
-        moved, h = vertex_stage(hgraph, v, disp.scale)
-        mesh = displaced(s, v, h, disp.scale, moved)
-    else:
-        mesh = displaced(s, v, heights_cpu(hgraph, v), disp.scale)
+    moved, h = vertex_stage(hgraph, v, disp.scale)
+    mesh = displaced(s, v, h, disp.scale, moved)
     _CACHE[key] = (hgraph, mesh)  # the graph is held so that its id is not reused while cached
     while len(_CACHE) > 8:
         _CACHE.popitem(last=False)
     return mesh
-
-
-def cpu_positions(hgraph: Graph, v: Vertices, scale: float) -> tuple[np.ndarray, np.ndarray]:
-    """The displaced vertex positions (float64) and heights by the interpreter: what
-    :func:`texgraph.scene.meshgl.displace_vertices` computes in the vertex stage."""
-    h = heights_cpu(hgraph, v)
-    return v.position.astype(np.float64) + (scale * h)[:, None] * v.normal.astype(np.float64), h
 
 
 def position_bound(v: Vertices, h_cpu: np.ndarray, h_gl: np.ndarray, scale: float) -> np.ndarray:

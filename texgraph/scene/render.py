@@ -9,7 +9,7 @@ import numpy as np
 
 from ..inputs import MESH_INPUTS
 from ..ir import Graph
-from . import displace, meshcast, meshgl
+from . import displace, heights, meshcast, meshgl
 from .camera import rays, screen_uv
 from .meshcast import PlacedMesh
 
@@ -24,7 +24,8 @@ def placed_meshes(graph: Graph, width: int | None = None, height: int | None = N
         if o.displacement is not None:
             if width is None or height is None:
                 raise ValueError("a displaced object's mesh needs the image size")
-            mesh = displace.displaced_mesh(graph.scene, o, width, height, mesh_pass, meshgl.displace_vertices)
+            stage = meshgl.displace_vertices if mesh_pass == "gl" else heights.cpu_vertex_stage
+            mesh = displace.displaced_mesh(graph.scene, o, width, height, mesh_pass, stage)
         else:
             mesh = o.mesh
         out.append(PlacedMesh(mesh, o.matrix, o.index))
