@@ -22,9 +22,13 @@ def test_the_composites_are_the_ones_meant():
 
 @pytest.mark.parametrize("name", COMPOSITES)
 def test_only_composites_with_a_native_lowering_survive_the_pipeline(name):
-    from test_registry import _reduce  # the registry's own call of every op, from its signature
+    from test_registry import HEIGHT_TEXTURE, TEXTURE, _reduce  # the registry's own call of every op
 
-    graph = compile_text(f"output o: float = {_reduce(all_ops()[name])}\n", f"{name}.tg").graph
+    op = all_ops()[name]
+    src = f"output o: float = {_reduce(op)}\n"
+    if any(p.kind == "texture" for p in op.params):  # a height map for relief, else the colour image
+        src = f"texture tex: 2d = {HEIGHT_TEXTURE if op.family == 'relief' else repr(str(TEXTURE))}\n" + src
+    graph = compile_text(src, f"{name}.tg").graph
     assert all(all_ops()[n.op].glsl is not None for n in graph.nodes if all_ops()[n.op].is_composite)
 
 

@@ -92,18 +92,19 @@ def _arg(kind: str) -> str:
 
 # The texture that ops sampling one read (an NPOT RGBA image: every channel varies).
 TEXTURE = Path(__file__).resolve().parents[1] / "examples" / "textures" / "npot_37x23.png"
+HEIGHT = TEXTURE.parent / "height_16bit.tif"  # a one-channel height map, for the relief ops
 
 
 def every_op_graph() -> str:
     """One output per public op, each called with its required arguments (from the registry, so
     new op families are covered without touching this file)."""
     lines = ["param s: float = 3", "let p = position * s + (0.1, -0.2, 0.3)",
-             f'texture tex: 2d = "{TEXTURE}"']
+             f'texture tex: 2d = "{TEXTURE}"', f'texture height: 2d = "{HEIGHT}" (data)']
     for name, opdef in sorted(public_ops().items()):
         args = []
         for q in opdef.params:
-            if q.kind == "texture":
-                args.append(f"{q.name}: tex")
+            if q.kind == "texture":  # relief ops read a height map (a colour image is refused there)
+                args.append(f"{q.name}: {'height' if opdef.family == 'relief' else 'tex'}")
             elif q.kind == "stops":
                 args.append(f"{q.name}: [(0, 0.0), (0.5, 1.0), (1, 0.25)]")
             elif q.kind == "value" and not q.has_default:

@@ -40,6 +40,10 @@ from pathlib import Path
 import numpy as np
 import OpenImageIO as oiio
 
+from texgraph.backends import interp
+from texgraph.io import images
+from texgraph.pipeline import compile_file
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -249,6 +253,10 @@ def main(argv: list[str]) -> int:
         write(out / f"room_{face}.png", px, "uint8")
     write(out / "sky_latlong.exr", latlong_sky(), "half", "lin_rec709_scene")
     write(out / "globe.png", globe(), "uint8")
+    # A height map baked by texgraph itself, from the graph that says how (its first lines).
+    baked = compile_file(ROOT / "examples" / "lib" / "brick_height.tg").graph
+    images.write_image(out / "brick_height.png", interp.evaluate(baked, 128, 128)["height"],
+                       baked.output_type("height"), bits=16)
     return 0
 
 
