@@ -128,7 +128,7 @@ def test_hardware_samples_pass_crosscheck(gl_context, tmp_path):
 
 
 def test_anisotropic_and_cube_hardware_samples_pass_crosscheck(gl_context, tmp_path):
-    # llvmpipe's anisotropic filter is EWA-like, not the seed's N taps: the bound is the texels'
+    # llvmpipe's anisotropic filter is EWA-like, not texgraph's N taps: the bound is the texels'
     # range R, which two weighted means of the same texels (non-negative weights summing to 1)
     # cannot exceed (texgraph/textures/hardware.py); a cube map's seams cross faces.
     g = compile_here(f'texture t: 2d = "{NPOT}"\ntexture room: cube = "{ROOM}"\n'

@@ -80,7 +80,7 @@ def test_gradient_along_an_oblique_axis_rounds_like_a_dot_product(gl_context):
 
 # ---------------------------------------------------------------- wood and marble
 def _turb(p, octaves, absolute=False):
-    """The seed's 1/f sum over Perlin's reference noise, in float64."""
+    """Perlin's 1/f sum (turbulence) over his reference noise, in float64."""
     return sum((abs if absolute else float)(ref.noise(*(c * 2**i for c in p))) / 2**i for i in range(octaves))
 
 
@@ -196,7 +196,7 @@ def test_ramp_values_may_vary_per_pixel(gl_context):
 def test_ramp_of_turbulence_composes(gl_context):
     p = (0.3, -1.1, 2.4)
     t = _turb(p, 4, True)
-    s = sample(f"ramp(turbulence(q, kind: abs), {STOPS3})", [p])
+    s = sample(f"ramp(turbulence(q, kind: abs, basis: perlin), {STOPS3})", [p])
     assert abs(s.f64[0] - (2 * t if t < 0.5 else 1 - 1.5 * (t - 0.5))) <= 1e-12
     # the ramp's slope is at most 2: twice the turbulence's error, plus the ramp's rounding
     t_err = E_TURB + 4 * 25.5 * U * 2.4

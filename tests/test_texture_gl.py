@@ -257,7 +257,7 @@ def affine_grid(a: float, b: float, c: float, d: float, n: int = 32):
 def test_hardware_anisotropy_is_compared_loosely(gl_context, mapping, a_max):
     """llvmpipe's anisotropic filter is EWA (a Gaussian-weighted ellipse of texels, its footprint
     taken from each 2x2 pixel quad's coordinate differences rather than from textureGrad's
-    gradients, hence the smooth affine mapping here), not the seed's N taps, so the two agree only
+    gradients, hence the smooth affine mapping here), not texgraph's N taps, so the two agree only
     where every normalised symmetric filter does: on linear texels, up to how far the filter's
     weighted centroid may sit from the point (half a texel of the level used) and 8-bit weights.
     On a random texture they must merely stay finite and within the texels' range."""
