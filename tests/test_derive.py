@@ -288,10 +288,11 @@ def test_every_op_has_a_derivative_rule():
 
 def test_piecewise_constant_ops_are_the_ones_meant():
     # Declared zero almost everywhere: sources that do not vary across a pixel, ints and bools,
-    # and the ops that only jump.
+    # the ops that only jump, and `hold`, whose derivative is 0 by definition.
     zero = {name for name, o in all_ops().items() if o.derivative is PIECEWISE_CONSTANT}
     assert zero == {"const", "param", "to_float", "lt", "le", "gt", "ge", "eq", "ne", "and", "or", "not",
-                    "step", "floor", "ceil", "sign", "cell_noise", "checker", "mx_cellnoise2d", "mx_cellnoise3d"}
+                    "step", "floor", "ceil", "sign", "cell_noise", "checker", "mx_cellnoise2d", "mx_cellnoise3d",
+                    } | ZERO_BY_DEFINITION
 
 
 # ----------------------------------------------------------------------------- seeds, directions
