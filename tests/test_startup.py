@@ -44,7 +44,8 @@ def _modules_after(tmp_path: Path, *args: str, env: dict | None = None) -> set[s
 def test_help_check_and_compile_load_no_heavy_module(tmp_path, args):
     loaded = _modules_after(tmp_path, *args)
     assert [m for m in HEAVY if m in loaded] == []
-    assert "texgraph.backends.gl" not in loaded and "texgraph.backends.interp" not in loaded
+    assert not [m for m in loaded if m.startswith("texgraph.commands.") and m != "texgraph.commands.build"
+                and not m.endswith(".shared")]
 
 
 def test_help_loads_no_command_module_and_not_numpy(tmp_path):
