@@ -101,6 +101,23 @@ def test_a_cluster_renders_the_single_process_images(cluster, tmp_path):
     _same_files(tmp_path / "one", tmp_path / "many")
 
 
+def _busy_worker(address: str, workers: list[subprocess.Popen], bake: subprocess.Popen) -> subprocess.Popen:
+    """The process (group) of a worker that is rendering a strip of the bake, as soon as one is."""
+    from distributed import Client
+
+    by_pid = {w.pid: w for w in workers}
+    deadline = time.monotonic() + 120
+    with Client(address, timeout=10) as c:
+        while time.monotonic() < deadline and bake.poll() is None:
+            busy = [addr for addr, keys in c.processing().items() if keys]
+            if busy:  # the worker's parent is the `dask worker` process the fixture started
+                for addr, parent in c.run(os.getppid, workers=busy).items():
+                    if parent in by_pid:
+                        return by_pid[parent]
+            time.sleep(0.05)
+    raise AssertionError("no worker took a strip of the bake before it ended")
+
+
 def test_a_worker_killed_mid_bake_has_its_strips_rerun(cluster, tmp_path):
     address, workers = cluster
     common = ["--size", "256x512", "--tile", "32", "--ext", "exr"]
@@ -109,9 +126,8 @@ def test_a_worker_killed_mid_bake_has_its_strips_rerun(cluster, tmp_path):
     bake = subprocess.Popen([sys.executable, "-m", "texgraph", "render", ROCK, "--out-dir", tmp_path / "many",
                              "--scheduler", address, *common], cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-    time.sleep(4)  # connected, strips under way
-    assert bake.poll() is None, "the bake ended before the worker could be killed; make it larger"
-    os.killpg(workers[0].pid, signal.SIGKILL)
+    victim = _busy_worker(address, workers, bake)  # killed while it holds a strip
+    os.killpg(victim.pid, signal.SIGKILL)
     _, err = bake.communicate(timeout=300)
     assert bake.returncode == 0, err
     _same_files(tmp_path / "one", tmp_path / "many")
