@@ -91,7 +91,7 @@ HAND_WRITTEN_IN_PLACE = HAND_WRITTEN.replace(
 assert HAND_WRITTEN_IN_PLACE != HAND_WRITTEN
 
 
-class _Shader:
+class Shader:
     """A fragment shader drawn over the whole target, with its link and first-draw times."""
 
     def __init__(self, ctx, code: str, fbo):
@@ -135,7 +135,7 @@ def _agreement(shader_diff: float, interp_diff: float) -> str:
             f"shader's image and the float32 interpreter's {how(interp_diff)}.")
 
 
-def interleaved(shaders: list[_Shader], runs: int) -> list[float]:
+def interleaved(shaders: list[Shader], runs: int) -> list[float]:
     """Median draw+finish time of each shader, alternating them so drift hits both alike."""
     times: list[list[float]] = [[] for _ in shaders]
     for _ in range(runs):
@@ -157,10 +157,10 @@ def run() -> str:
     renderer = gl.renderer()
     target = ctx.texture((SIZE, SIZE), 4, dtype="f4")
     fbo = ctx.framebuffer(color_attachments=[target])
-    generated = _Shader(ctx, generate(graph, "glsl330", standalone=True).code, fbo)
-    hand = _Shader(ctx, HAND_WRITTEN, fbo)
-    in_place = _Shader(ctx, HAND_WRITTEN_IN_PLACE, fbo)
-    default = _Shader(ctx, generate(compile_text(DEFAULT_SOURCE, "fbm.tg").graph, "glsl330", standalone=True).code, fbo)
+    generated = Shader(ctx, generate(graph, "glsl330", standalone=True).code, fbo)
+    hand = Shader(ctx, HAND_WRITTEN, fbo)
+    in_place = Shader(ctx, HAND_WRITTEN_IN_PLACE, fbo)
+    default = Shader(ctx, generate(compile_text(DEFAULT_SOURCE, "fbm.tg").graph, "glsl330", standalone=True).code, fbo)
     shaders = [generated, hand, in_place, default]
     try:
         gen_img = generated.image()

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 from common import emit, median_time, ms, table
+from fbm import Shader  # a shader drawn over the whole target (its uniform tg_zero stays GL's 0)
 
 from texgraph.backends import gl, interp
 from texgraph.backends.glsl import generate
@@ -63,32 +64,6 @@ def _shader(body: str, call: str, point: str) -> str:
             f"    vec3 p = {point};\n    frag = vec4({call}, 0.0, 0.0, 1.0);\n}}\n")
 
 
-class _Draw:
-    def __init__(self, ctx, fbo, code: str):
-        self.ctx, self.fbo = ctx, fbo
-        self.program = ctx.program(vertex_shader=gl.VERTEX, fragment_shader=code)
-        self.program["tg_resolution"].value = (float(SIZE), float(SIZE))
-        if "tg_zero" in self.program:
-            self.program["tg_zero"].value = 0.0
-        self.vao = ctx.vertex_array(self.program, [])
-        self.draw()  # llvmpipe compiles the shader at its first draw
-
-    def draw(self) -> None:
-        self.fbo.use()
-        self.ctx.viewport = (0, 0, SIZE, SIZE)
-        self.vao.render(mode=self.ctx.TRIANGLES, vertices=3)
-        self.ctx.finish()
-
-    def image(self) -> np.ndarray:
-        self.draw()
-        raw = np.frombuffer(self.fbo.read(components=4, dtype="f4"), dtype=np.float32)
-        return raw.reshape(SIZE, SIZE, 4)[::-1, :, 0]
-
-    def release(self) -> None:
-        self.vao.release()
-        self.program.release()
-
-
 def gl_times() -> tuple[dict, dict, str]:
     """Median frame time per (point, shader), and per point the largest difference between the
     2D-bake forms (constant z and uniform z) of each texgraph basis."""
@@ -97,7 +72,7 @@ def gl_times() -> tuple[dict, dict, str]:
     fbo = ctx.framebuffer(color_attachments=[target])
     bodies = {"MaterialX fractal3d": (_materialx_library(), "mx_fractal3d_noise_float(p, 6, 2.0, 0.5)")}
     bodies.update({f"texgraph fbm, basis: {b}": (_texgraph_fbm(b), "tg_out_h(p)") for b in BASES})
-    draws = {(pt, name): _Draw(ctx, fbo, _shader(body, call, expr))
+    draws = {(pt, name): Shader(ctx, _shader(body, call, expr), fbo)
              for pt, (expr, _) in POINTS.items() for name, (body, call) in bodies.items()}
     try:
         same = {name: float(np.max(np.abs(draws[("2D bake", name)].image() - draws[("2D, z from a uniform", name)].image())))

@@ -58,20 +58,7 @@ def source(view_deg: float, material: str) -> str:
 
 
 def gl_times(graphs: list) -> list[float]:
-    frames = [gl.Prepared(g, W, H) for g in graphs]
-    try:
-        for f in frames:
-            f.draw()  # llvmpipe compiles the shader on the first draw
-        times: list[list[float]] = [[] for _ in frames]
-        for _ in range(GL_RUNS):
-            for k, f in enumerate(frames):
-                t0 = time.perf_counter()
-                f.draw()
-                times[k].append(time.perf_counter() - t0)
-    finally:
-        for f in frames:
-            f.release()
-    return [sorted(t)[len(t) // 2] for t in times]
+    return gl_times_at(graphs, W, H)
 
 
 def measure() -> list[list[str]]:
@@ -222,10 +209,11 @@ def measure_parallax() -> tuple[list[list[str]], dict]:
 
 
 def gl_times_at(graphs: list, w: int, h: int) -> list[float]:
+    """Median GL frame time of each graph at w×h, drawn interleaved."""
     frames = [gl.Prepared(g, w, h) for g in graphs]
     try:
         for f in frames:
-            f.draw()
+            f.draw()  # llvmpipe compiles the shader on the first draw
         times: list[list[float]] = [[] for _ in frames]
         for _ in range(GL_RUNS):
             for k, f in enumerate(frames):

@@ -5,7 +5,6 @@ from source, with the same image."""
 from __future__ import annotations
 
 import ctypes
-import tempfile
 
 import numpy as np
 import pytest
@@ -58,7 +57,7 @@ def test_writes_are_atomic_and_never_raise(tmp_path, monkeypatch):
     def refuse(*args, **kwargs):
         raise PermissionError(13, "read-only")
 
-    monkeypatch.setattr(tempfile, "mkstemp", refuse)
+    monkeypatch.setattr(pc, "write_bytes", refuse)
     pc._write(tmp_path / "other.bin", b"x")  # no exception
     assert not (tmp_path / "other.bin").exists()
 
@@ -71,10 +70,10 @@ def test_the_directory_keeps_the_entries_used_last(tmp_path):
         path.write_bytes(b"x")
         os.utime(path, (1000 + i, 1000 + i))
     os.utime(tmp_path / f"{0:064x}.bin", (5000, 5000))  # used last
-    (tmp_path / ".tmp-dead.bin").write_bytes(b"half")
-    os.utime(tmp_path / ".tmp-dead.bin", (1, 1))
+    writing = tmp_path / f".{1:064x}.bin.tg-1-ab.tmp.bin"  # a writer's temporary: not an entry
+    writing.write_bytes(b"half")
     pc._trim(tmp_path, 3)
-    assert sorted(p.name for p in tmp_path.iterdir()) == [f"{i:064x}.bin" for i in (0, 4, 5)]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [writing.name] + [f"{i:064x}.bin" for i in (0, 4, 5)]
 
 
 def test_the_cache_can_be_turned_off(monkeypatch, tmp_path):
@@ -193,7 +192,7 @@ def test_an_unwritable_cache_directory_compiles_every_time(graph, cache_dir, ref
     def refuse(*args, **kwargs):  # as root, chmod alone does not stop writes
         raise PermissionError(13, "read-only")
 
-    monkeypatch.setattr(tempfile, "mkstemp", refuse)
+    monkeypatch.setattr(pc, "write_bytes", refuse)
     try:
         for _ in range(2):
             _same(_render(graph), reference)

@@ -26,7 +26,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,6 +34,7 @@ import numpy as np
 from .backends import interp
 from .backends.glcontext import VERTEX, context
 from .backends.glsl import generate
+from .io import cache
 from .io.atomic import write_text
 from .ops.precision import EPS, SPEC, Precision
 from .pipeline import compile_text
@@ -77,19 +77,6 @@ FLAGS = {
 
 
 # =============================================================================== where
-def cache_dir() -> Path | None:
-    """texgraph's cache directory (not created); None where caching is turned off
-    (``TEXGRAPH_NO_CACHE=1``, or ``TEXGRAPH_CACHE_DIR`` set to the empty string)."""
-    if os.environ.get("TEXGRAPH_NO_CACHE", "").strip() not in ("", "0"):
-        return None
-    explicit = os.environ.get("TEXGRAPH_CACHE_DIR")
-    if explicit is not None:
-        return Path(explicit) if explicit.strip() else None
-    xdg = os.environ.get("XDG_CACHE_HOME", "").strip()
-    base = Path(xdg) if xdg and os.path.isabs(xdg) else Path.home() / ".cache"
-    return base / "texgraph"
-
-
 def driver() -> dict[str, str]:
     """The GL implementation in use: vendor, renderer and version strings."""
     info = context().info
@@ -103,7 +90,7 @@ def _key(drv: dict[str, str]) -> dict:
 
 def default_path(drv: dict[str, str] | None = None) -> Path | None:
     """Where the profile of ``drv`` (default: the driver in use) is cached; None: no cache."""
-    root = cache_dir()
+    root = cache.directory()
     if root is None:
         return None
     digest = hashlib.sha256(json.dumps(_key(drv or driver()), sort_keys=True).encode()).hexdigest()[:16]

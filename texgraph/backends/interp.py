@@ -14,9 +14,8 @@ import numpy as np
 
 from ..inputs import BAKE_ALIASES, BAKE_CONSTANTS
 from ..ir import Graph
-from ..ops.composite import Expander
 from ..ops.evaluate import Eval, cast, eval_node
-from ..ops.registry import get
+from ..passes import expand
 from ..passes.domains import ALL, plan
 from ..types import PRECISIONS
 
@@ -135,16 +134,7 @@ def expand_native(graph: Graph) -> Graph:
     expansion: the same operations the interpreter evaluates for it node by node
     (:func:`texgraph.ops.evaluate.evaluate_composite`), but now in the plan, so that a value the
     expansion needs only on some pixels (``only``) is computed on those pixels alone."""
-    if not any(get(n.op).is_composite for n in graph.nodes):
-        return graph
-    out = graph.rebuild([], {n: n for n in graph.outputs.values()})
-    b = Expander(out)
-    remap: dict[int, int] = {}
-    for n in graph.nodes:
-        b.span = n.span
-        remap[n.id] = b.op(n.op, [remap[a] for a in n.args], n.type, **dict(n.attrs))
-    out.outputs = {k: remap[v] for k, v in graph.outputs.items()}
-    return out
+    return expand.run(graph, keep_native=False)
 
 
 def _meet(a: tuple, b: tuple) -> tuple:

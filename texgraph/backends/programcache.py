@@ -31,13 +31,12 @@ import ctypes
 import hashlib
 import os
 import struct
-import tempfile
-import time
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
 from ..io import cache
+from ..io.atomic import write_bytes
 
 MAGIC = b"texgraph program binary 1\n"
 _HEADER = struct.Struct("<32sIQ32s")  # key digest, binary format, payload length, payload sha256
@@ -145,33 +144,22 @@ def decode(data: bytes, digest: bytes) -> tuple[int, bytes] | None:
 
 
 def _write(path: Path, data: bytes) -> None:
-    """Write an entry atomically (a temporary file renamed over it); never raises."""
+    """Write an entry by texgraph's rules for outputs (atomic: a reader sees the old entry or the
+    new one); never raises, since a cache that cannot be written only keeps nothing."""
     try:
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".bin")
+        write_bytes(path, data)
     except OSError:
-        return
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except OSError:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
+        pass
 
 
 def _trim(folder: Path, keep: int) -> None:
-    """Remove the least recently used entries beyond ``keep`` (and stale temporary files); never raises."""
+    """Remove the least recently used entries beyond ``keep``; never raises.  Temporary files
+    (dot-named) are the atomic writer's: it removes those of writers that died itself."""
     try:
         entries = []
         for p in folder.iterdir():
-            st = p.stat()
-            if p.name.startswith(".tmp-"):
-                if st.st_mtime < time.time() - 3600:  # left by a writer that died
-                    p.unlink()
-            elif p.suffix == ".bin":
-                entries.append((st.st_mtime, p))
+            if p.suffix == ".bin" and not p.name.startswith("."):
+                entries.append((p.stat().st_mtime, p))
         entries.sort()
         for _, p in entries[:max(0, len(entries) - keep)]:
             p.unlink()

@@ -49,6 +49,16 @@ WHY = {
 COMPARE = {"lt": "ifgreater", "gt": "ifgreater", "le": "ifgreatereq", "ge": "ifgreatereq", "eq": "ifequal"}
 
 
+
+def _bind(inp, kind: str, v: str) -> None:
+    """Give a MaterialX input its source: a value, an interface name or another node's output."""
+    if kind == "value":
+        inp.setValueString(v)
+    elif kind == "interface":
+        inp.setInterfaceName(v)
+    else:
+        inp.setNodeName(v)
+
 class Exporter:
     def __init__(self, graph: Graph, out_dir: Path | None):
         mx = self.mx = materialx()
@@ -71,13 +81,7 @@ class Exporter:
     def connect(self, node, name: str, nid: int, mtype: str | None = None) -> None:
         kind, v = self.value(nid)
         t = mtype or MTYPES[self.graph.nodes[nid].type.name]
-        inp = node.addInput(name, t)
-        if kind == "value":
-            inp.setValueString(v)
-        elif kind == "interface":
-            inp.setInterfaceName(v)
-        else:
-            inp.setNodeName(v)
+        _bind(node.addInput(name, t), kind, v)
 
     def value(self, nid: int) -> tuple:
         if nid not in self.done:
@@ -183,13 +187,7 @@ class Exporter:
     def combine(self, parts: list[tuple], mtype: str) -> tuple:
         n = self.new(f"combine{len(parts)}", mtype)
         for i, (kind, v) in enumerate(parts, 1):
-            inp = n.addInput(f"in{i}", "float")
-            if kind == "value":
-                inp.setValueString(v)
-            elif kind == "interface":
-                inp.setInterfaceName(v)
-            else:
-                inp.setNodeName(v)
+            _bind(n.addInput(f"in{i}", "float"), kind, v)
         return ("node", n.getName())
 
     def image(self, node: Node, mtype: str) -> tuple:

@@ -20,12 +20,14 @@ from ..ops.composite import Expander
 from ..ops.registry import get
 
 
-def run(graph: Graph) -> Graph:
-    """``graph`` with every composite node replaced by primitives (unchanged if it has none)."""
-    if not any(get(n.op).build is not None and not get(n.op).keeps_native(n.attr_dict) for n in graph.nodes):
+def run(graph: Graph, keep_native: bool = True) -> Graph:
+    """``graph`` with every composite node replaced by primitives (unchanged if it has none); with
+    ``keep_native``, a composite call that keeps a native GLSL lowering (fbm's loop) stays whole."""
+    if not any(get(n.op).build is not None and not (keep_native and get(n.op).keeps_native(n.attr_dict))
+               for n in graph.nodes):
         return graph
     out = graph.rebuild([], {n: n for n in graph.outputs.values()})
-    b = Expander(out, keep_native=True)
+    b = Expander(out, keep_native=keep_native)
     remap: dict[int, int] = {}
     for n in graph.nodes:
         b.span = n.span
