@@ -81,8 +81,12 @@ def test_the_gate_fails_when_an_implementation_is_off(gl_context, monkeypatch, n
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: f"{p.parent.name}/{p.stem}")
 def test_every_example_passes(gl_context, path):
+    """Every example passes; in a scene, the check on at least 98% of the pixels is the hard one
+    (unflagged): flags must not excuse a scene wholesale."""
     report = crosscheck(compile_file(path).graph, 64, 64)
     assert report.passed, [o.to_json() for o in report.outputs if not o.passed]
+    if path.stem.startswith("scene_"):
+        assert all(o.flagged_fraction < 0.02 for o in report.outputs), [o.to_json() for o in report.outputs]
 
 
 def test_the_golden_cases_are_among_the_checked_files():

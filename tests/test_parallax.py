@@ -19,8 +19,6 @@ import pytest
 
 from texgraph import textures
 from texgraph.backends import gl, glsl, interp
-from texgraph.crosscheck import crosscheck
-from texgraph.diagnostics import CompileError
 from texgraph.io.images import write_image
 from texgraph.ops import image
 from texgraph.ops.relief import MAX_PARALLAX_STEPS, VIEW_Z_MIN
@@ -290,9 +288,3 @@ def test_the_scene_view_enters_the_tangent_frame(gl_context):
     assert centre[1] > 0 or centre[1] < 0
     assert np.isfinite(cpu).all()
 
-
-def test_the_pom_wall_of_scene_relief_cross_checks(gl_context):
-    graph = compile_text((ROOT / "examples" / "scene_relief.tg").read_text(encoding="utf-8"),
-                         str(ROOT / "examples" / "scene_relief.tg")).graph
-    report = crosscheck(graph, 80, 50)
-    assert report.passed, [o.to_json() for o in report.outputs]

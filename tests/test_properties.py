@@ -214,6 +214,9 @@ def param_values(draw) -> dict[str, tuple]:
 def excused(graph, params) -> dict[str, np.ndarray]:
     """Per output, the pixels where a float64 intermediate leaves the float32 range (or is not
     finite): there float32 may overflow to inf and propagate NaN, as IEEE arithmetic does."""
+    # The interpreter's expansion, so a native composite's own intermediates (noise_octaves'
+    # amplitude growing by gain each octave) are nodes of the probe too.
+    graph = interp.expand_native(graph)
     probe = graph.rebuild(list(graph.nodes), {n.id: n.id for n in graph.nodes})
     probe.outputs = {f"n{n.id}": n.id for n in graph.nodes if n.type.is_float}
     values = interp.evaluate(probe, SIZE, SIZE, precision="f64", params=params)

@@ -353,18 +353,6 @@ def test_render_writes_a_scene_through_the_view_transform(tmp_path):
     assert bad.exit_code == 1 and "unknown view 'Nope'" in bad.stderr
 
 
-SCENE_EXAMPLES = sorted((ROOT / "examples").glob("scene_*.tg"))
-
-
-@pytest.mark.parametrize("path", SCENE_EXAMPLES, ids=lambda p: p.stem)
-def test_scene_examples_are_checked_where_it_counts(gl_context, path):
-    """Every scene example passes, and on at least 98% of its pixels the check is the hard one
-    (unflagged): flags must not excuse a scene wholesale."""
-    report = crosscheck(compile_text(path.read_text(), str(path)).graph, 48, 48)
-    assert report.passed, [o.to_json() for o in report.outputs]
-    assert all(o.flagged_fraction < 0.02 for o in report.outputs), [o.to_json() for o in report.outputs]
-
-
 def test_the_language_server_knows_the_constructors():
     from texgraph.lsp.analysis import Document
     from texgraph.lsp.completion import complete

@@ -8,13 +8,17 @@ bounded by the tile size, not the image size; per-pixel ops make a tiled render 
 """
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Callable, Iterator
 
 import numpy as np
 
 from ..inputs import BAKE_ALIASES, BAKE_CONSTANTS
-from ..ir import Graph
-from ..ops.evaluate import Eval, cast, eval_node
+from ..ir import Graph, Node
+from ..ops.evaluate import ARG, Eval, cast, expansion
+from ..ops.evaluate import eval_node as eval_one
+from ..ops.registry import get
+from ..types import Type
 from ..passes import expand
 from ..passes.domains import ALL, plan
 from ..types import PRECISIONS
@@ -129,6 +133,105 @@ class _Masks:
 EVERYWHERE = (ALL, frozenset())
 
 
+def eval_node(ev: Eval, graph: Graph, node: Node, args: list[np.ndarray]) -> np.ndarray:
+    """One node's value from its arguments' values, as :func:`texgraph.ops.evaluate.eval_node`
+    gives it; a composite kept whole (for its native GLSL) through its expansion's plan, so that
+    it costs what the interpreter spends on it in a render (no octave a pixel cannot show, no
+    parallax step after the last)."""
+    if get(node.op).numpy is not None:
+        return eval_one(ev, graph, node, args)
+    types = tuple(graph.nodes[a].type for a in node.args)
+    uniform = tuple(np.ndim(a) == (0 if t.width == 1 else 1) for a, t in zip(args, types))
+    varying = [np.shape(a)[0] for a, u in zip(args, uniform) if not u]
+    if not varying:
+        return eval_one(ev, graph, node, args)
+    runner = _composite_runner(node.op, node.attrs, types, node.type, uniform)
+    inner = Eval(ev.dtype, inputs={**ev.inputs, **{ARG.format(i): a for i, a in enumerate(args)}},
+                 params=ev.params)
+    return cast(runner.run(inner, varying[0])[runner.roots[0]], node.type, ev.dtype)
+
+
+@lru_cache(maxsize=256)
+def _composite_runner(op: str, attrs: tuple, arg_types: tuple[Type, ...], type: Type,
+                      uniform: tuple[bool, ...]) -> "PlanRunner":
+    """The runner of one composite call's expansion; its first inputs are the call's arguments
+    (:func:`texgraph.ops.evaluate.expansion`), those of ``uniform`` the same on every pixel."""
+    g = expansion(op, attrs, arg_types, type)
+    names = {ARG.format(i) for i, u in enumerate(uniform) if u}
+    return PlanRunner(g, [g.outputs["o"]], frozenset(n.id for n in g.nodes if n.op == "input" and n.attr("name") in names))
+
+
+class PlanRunner:
+    """Executes the plan (texgraph/passes/domains.py) of ``roots`` on a tile of pixels: each node on
+    the pixels of its domain only, each value dropped after its last use.  Nodes that depend on no
+    varying input (constants, params, and the inputs named ``uniform_inputs``) are evaluated once
+    and broadcast."""
+
+    def __init__(self, graph: Graph, roots: list[int], uniform_inputs: frozenset[int] = frozenset()):
+        self.graph, self.roots = graph, roots
+        self.plan = plan(graph, roots)
+        self.conds = self.plan.conditions
+        self.is_uniform: dict[int, bool] = {}
+        for n in self.plan.order:
+            self.is_uniform[n.id] = (n.op != "input" or n.id in uniform_inputs) and \
+                all(self.is_uniform[a] for a in n.args)
+
+    def domain_of(self, nid: int) -> tuple:
+        return self.plan.domain.get(nid, ALL), self.plan.when.get(nid, frozenset())
+
+    def uniform_values(self, ev: Eval) -> dict[int, np.ndarray]:
+        """The values of the uniform nodes (the same on every tile of one evaluation)."""
+        values: dict[int, np.ndarray] = {}
+        for n in self.plan.order:
+            if self.is_uniform[n.id]:
+                values[n.id] = eval_node(ev, self.graph, n, [values[a] for a in n.args])
+        return values
+
+    def run(self, ev: Eval, pixels: int, uniform: dict[int, np.ndarray] | None = None) -> dict[int, np.ndarray]:
+        """The roots' values on a tile of ``pixels`` pixels whose varying inputs are ``ev.inputs``
+        (a root needed on every pixel holds every pixel); ``uniform``: :meth:`uniform_values`
+        for ``ev``, when the caller keeps them between tiles."""
+        graph, order, last_use, index, conds = self.graph, self.plan.order, self.plan.last_use, self.plan.key, self.conds
+        is_uniform, domain_of = self.is_uniform, self.domain_of
+        keep = set(self.roots)
+        values: dict[int, np.ndarray] = dict(self.uniform_values(ev) if uniform is None else uniform)
+        masks = _Masks(pixels)
+        for pos, n in enumerate(order):
+            if not is_uniform[n.id]:
+                dom = domain_of(n.id)
+                if n.id == index:
+                    values[n.id] = eval_node(ev, graph, n, [values[a] for a in n.args])
+                    masks.index = np.asarray(values[n.id])
+                elif dom == EVERYWHERE and not (n.op == "region" and index is not None) and not \
+                        (n.op == "only" and n.args[1] in conds):
+                    values[n.id] = eval_node(ev, graph, n, [values[a] for a in n.args])
+                elif n.op == "region" and index is not None:  # x on its objects' pixels, widened
+                    x = n.args[0]
+                    if is_uniform[x]:
+                        values[n.id] = values[x]
+                    else:
+                        objects = frozenset(n.attr("objects"))
+                        within = (objects if dom[0] is ALL else dom[0] & objects, dom[1])
+                        x_dom = domain_of(x)
+                        values[n.id] = masks.widen(values[x], x_dom, _meet(within, x_dom), dom, False)
+                elif n.op == "only" and n.args[1] in conds:  # x where the condition holds, else 0
+                    x, c = n.args
+                    within = (dom[0], dom[1] | {c})
+                    values[n.id] = masks.widen(values[x], domain_of(x), within, dom, is_uniform[x])
+                else:
+                    args = [values[a] if is_uniform[a] else masks.narrow(values[a], domain_of(a), dom)
+                            for a in n.args]
+                    values[n.id] = eval_node(ev, graph, n, args)
+                if n.id in conds:
+                    masks.condition(n.id, values[n.id], dom)
+            elif n.id in conds:
+                masks.condition(n.id, values[n.id], EVERYWHERE)
+            for a in dict.fromkeys(n.args):  # once each: `q * q` uses one value twice
+                if last_use.get(a) == pos and a not in keep and not is_uniform[a]:
+                    del values[a]
+        return values
+
+
 def expand_native(graph: Graph) -> Graph:
     """``graph`` with each composite kept whole for its native GLSL (fbm's loop) replaced by its
     expansion: the same operations the interpreter evaluates for it node by node
@@ -194,66 +297,18 @@ def evaluate_tiles(graph: Graph, width: int, height: int, *, outputs: list[str] 
     graph = expand_native(graph)
     names = list(outputs or graph.outputs)
     roots = [graph.outputs[n] for n in names]
-    p = plan(graph, roots)
-    order, last_use, index, need, when = p.order, p.last_use, p.key, p.domain, p.when
-    conds = p.conditions
-
-    def domain_of(nid: int) -> tuple:
-        return need.get(nid, ALL), when.get(nid, frozenset())
-    keep = set(roots)
+    runner = PlanRunner(graph, roots)
     ev = Eval(dtype, params=param_values(graph, params, dtype))
-    # Constants and params do not vary per pixel: evaluate them once, outside the tile loop.
-    uniform: dict[int, np.ndarray] = {}
-    varying_ops = {"input"}
-    is_uniform: dict[int, bool] = {}
-    for n in order:
-        is_uniform[n.id] = n.op not in varying_ops and all(is_uniform[a] for a in n.args)
     all_tiles = list(tiles(width, height, tile_pixels))
     if rows is not None:
         wanted = set(rows)
         all_tiles = [t for t in all_tiles if t[1] in wanted]
     outer = np.geterr()
     with np.errstate(all="ignore"):
-        for n in order:
-            if is_uniform[n.id]:
-                uniform[n.id] = eval_node(ev, graph, n, [uniform[a] for a in n.args])
+        uniform = runner.uniform_values(ev)
         for t_index, (x0, y0, w, h) in enumerate(all_tiles):
             ev.inputs = bake_inputs(x0, y0, w, h, width, height, dtype, extra, uv_offset)
-            values: dict[int, np.ndarray] = dict(uniform)
-            masks = _Masks(w * h)
-            for pos, n in enumerate(order):
-                if not is_uniform[n.id]:
-                    dom = domain_of(n.id)
-                    if n.id == index:
-                        values[n.id] = eval_node(ev, graph, n, [values[a] for a in n.args])
-                        masks.index = np.asarray(values[n.id])
-                    elif dom == EVERYWHERE and not (n.op == "region" and index is not None) and not \
-                            (n.op == "only" and n.args[1] in conds):
-                        values[n.id] = eval_node(ev, graph, n, [values[a] for a in n.args])
-                    elif n.op == "region" and index is not None:  # x on its objects' pixels, widened
-                        x = n.args[0]
-                        if is_uniform[x]:
-                            values[n.id] = values[x]
-                        else:
-                            objects = frozenset(n.attr("objects"))
-                            within = (objects if dom[0] is ALL else dom[0] & objects, dom[1])
-                            x_dom = domain_of(x)
-                            values[n.id] = masks.widen(values[x], x_dom, _meet(within, x_dom), dom, False)
-                    elif n.op == "only" and n.args[1] in conds:  # x where the condition holds, else 0
-                        x, c = n.args
-                        within = (dom[0], dom[1] | {c})
-                        values[n.id] = masks.widen(values[x], domain_of(x), within, dom, is_uniform[x])
-                    else:
-                        args = [values[a] if is_uniform[a] else masks.narrow(values[a], domain_of(a), dom)
-                                for a in n.args]
-                        values[n.id] = eval_node(ev, graph, n, args)
-                    if n.id in conds:
-                        masks.condition(n.id, values[n.id], dom)
-                elif n.id in conds:
-                    masks.condition(n.id, values[n.id], EVERYWHERE)
-                for a in dict.fromkeys(n.args):  # once each: `q * q` uses one value twice
-                    if last_use.get(a) == pos and a not in keep and not is_uniform[a]:
-                        del values[a]
+            values = runner.run(ev, w * h, uniform)
             tile_values = {}
             for name, nid in zip(names, roots):
                 width_c = graph.nodes[nid].type.width

@@ -45,14 +45,14 @@ def eval_node(ev: Eval, graph: Graph, node: Node, args: list[np.ndarray]) -> np.
     return cast(impl(ev, *args, **node.attr_dict), node.type, ev.dtype)
 
 
-_ARG = "\0arg{}"  # the expansion's arguments: inputs no source name can spell
+ARG = "\0arg{}"  # the expansion's arguments: inputs no source name can spell
 
 
 @lru_cache(maxsize=256)
-def _expansion(op: str, attrs: tuple, arg_types: tuple[Type, ...], type: Type) -> Graph:
+def expansion(op: str, attrs: tuple, arg_types: tuple[Type, ...], type: Type) -> Graph:
     """The expansion of one composite call, on placeholder inputs for its arguments."""
     g = Graph()
-    args = tuple(g.add("input", (), t, None, name=_ARG.format(i)) for i, t in enumerate(arg_types))
+    args = tuple(g.add("input", (), t, None, name=ARG.format(i)) for i, t in enumerate(arg_types))
     g.outputs["o"] = expand_node(g, Node(-1, op, args, attrs, type), args)
     return g
 
@@ -60,8 +60,8 @@ def _expansion(op: str, attrs: tuple, arg_types: tuple[Type, ...], type: Type) -
 def evaluate_composite(ev: Eval, node: Node, arg_types: list[Type], args: list[np.ndarray]) -> np.ndarray:
     """A composite node's value: its expansion evaluated on ``args`` node by node, as the
     interpreter would evaluate it expanded in place."""
-    g = _expansion(node.op, node.attrs, tuple(arg_types), node.type)
-    inner = Eval(ev.dtype, inputs={**ev.inputs, **{_ARG.format(i): a for i, a in enumerate(args)}},
+    g = expansion(node.op, node.attrs, tuple(arg_types), node.type)
+    inner = Eval(ev.dtype, inputs={**ev.inputs, **{ARG.format(i): a for i, a in enumerate(args)}},
                  params=ev.params)
     values: dict[int, np.ndarray] = {}
     for n in g.nodes:
