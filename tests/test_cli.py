@@ -447,7 +447,7 @@ def test_square_size_shorthand(graph_file, tmp_path):
     (["--tile", "0"], "--tile 0 is outside 1..16384"),
     (["--bits", "16", "--output", "height", "-o", "{dir}/h.exr"], "--bits applies to PNG and TIFF"),
     (["--half", "-o", "{dir}/h.png"], "--half applies to EXR files"),
-    (["-o", "{dir}/h.jpg"], "unsupported image format '.jpg'"),
+    (["-o", "{dir}/h.bmp"], "unsupported image format '.bmp'"),
     (["-o", "{dir}/h.png", "--out-dir", "{dir}"], "give exactly one of -o FILE and --out-dir DIR"),
     ([], "give exactly one of -o FILE and --out-dir DIR"),
     (["-o", "{dir}/h.png", "--ext", "exr"], "--ext is for --out-dir"),

@@ -276,7 +276,7 @@ def test_exit_status_1_on_mistakes(tmp_path):
     assert run([str(ok), "--size", "0x4"]).exit_code == 1
     result = run([str(ok), "--set", "k=5"])
     assert result.exit_code == 1 and "outside the range" in result.stderr
-    assert run([str(ok), "--heatmap", str(tmp_path / "diff.jpg")]).exit_code == 1
+    assert run([str(ok), "--heatmap", str(tmp_path / "diff.bmp")]).exit_code == 1
 
 
 def test_json_reports_a_file_that_cannot_be_checked(tmp_path):

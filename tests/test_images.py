@@ -159,8 +159,14 @@ def test_writing_is_deterministic_and_carries_no_timestamp(tmp_path):
 
 def test_unsupported_extension_and_depths_are_diagnostics(tmp_path):
     px = ramp(2, 2, 1)
-    with pytest.raises(CompileError, match="unsupported image format '.jpg'"):
-        images.write_image(tmp_path / "x.jpg", px, FLOAT)
+    with pytest.raises(CompileError, match="unsupported image format '.bmp'"):
+        images.write_image(tmp_path / "x.bmp", px, FLOAT)
+    with pytest.raises(CompileError, match="JPEG has no alpha channel"):
+        images.write_image(tmp_path / "x.jpg", ramp(2, 2, 4), RGBA)
+    with pytest.raises(CompileError, match="JPEG holds 8 bits per channel"):
+        images.write_image(tmp_path / "x.jpg", px, FLOAT, bits=16)
+    with pytest.raises(CompileError, match="--half applies to EXR"):
+        images.write_image(tmp_path / "x.jpg", px, FLOAT, half=True)
     with pytest.raises(CompileError, match="--bits applies to PNG and TIFF"):
         images.write_image(tmp_path / "x.exr", px, FLOAT, bits=16)
     with pytest.raises(CompileError, match="--half applies to EXR"):

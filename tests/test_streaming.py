@@ -79,6 +79,62 @@ def test_streamed_files_are_the_whole_image_writes_byte_for_byte(graph_file, tmp
         assert streamed.read_bytes() == path.read_bytes(), name
 
 
+JPEG_SOURCE = """output albedo: color = vec3(uv.x, uv.y * 0.5, fract(uv.x * 3)) * 1.3
+output flow: vec2 = uv * 2 - 0.5
+output height: float = sin(uv.x * 20) * 0.5 + 0.5
+"""
+
+
+@pytest.mark.parametrize("size,tile", [("77x53", 16), ("300x260", 32)])
+def test_jpeg_strips_are_the_whole_image_write_byte_for_byte(tmp_path, size, tile):
+    # Tiles that do not divide the image, and strips that do not fall on JPEG's 8- or 16-row MCUs:
+    # OpenImageIO hands each scanline to libjpeg as it comes, which buffers one MCU row itself.
+    file = tmp_path / "j.tg"
+    file.write_text(JPEG_SOURCE)
+    w, h = map(int, size.split("x"))
+    whole = _whole(tmp_path / "whole", file, (w, h), tile, ext="jpg")
+    r = run("render", file, "--out-dir", tmp_path / "streamed", "--ext", "jpg", "--size", size, "--tile", tile)
+    assert r.exit_code == 0, r.stderr
+    for name, path in whole.items():
+        streamed = tmp_path / "streamed" / path.name
+        assert streamed.read_bytes() == path.read_bytes(), name
+        spec = oiio.ImageInput.open(str(streamed)).spec()
+        assert (spec.width, spec.height, spec.nchannels, str(spec.format)) == (w, h, 1 if name == "height" else 3,
+                                                                                "uint8")
+    assert not [p for p in (tmp_path / "streamed").iterdir() if p.name.startswith(".")]  # no temporary left
+
+
+def test_jpeg_is_written_atomically_and_refuses_what_it_cannot_hold(graph_file, tmp_path, monkeypatch):
+    target = tmp_path / "a.jpg"
+    target.write_bytes(b"old")
+    r = run("render", graph_file, "--output", "height", "-o", target, "--size", "16")
+    assert r.exit_code == 0, r.stderr
+    assert read(target).shape == (16, 16, 1)
+    # A failure half-way (the renderer raises after the first strip): the old file stays, no temporary.
+    target.write_bytes(b"old")
+    real = streaming.images.StripWriter.write
+
+    def fail_second(self, y0, pixels):
+        if y0 > 0:
+            raise RuntimeError("renderer failed")
+        real(self, y0, pixels)
+    monkeypatch.setattr(streaming.images.StripWriter, "write", fail_second)
+    graph = compile_file(str(graph_file), ["height"]).graph
+    with pytest.raises(RuntimeError):
+        streaming.write_strips({"height": (target, graph.output_type("height"))}, 16, 64,
+                               local_strips(graph, 16, 64, tile_pixels=16 * 16))
+    assert target.read_bytes() == b"old" and sorted(p.name for p in tmp_path.iterdir()) == ["a.jpg", "g.tg"]
+    monkeypatch.undo()
+    # rgba and vec4 have no place in JPEG; 16 bits and tiles neither: refused before rendering.
+    for args, message in [(["--out-dir", tmp_path / "d", "--ext", "jpg"], "JPEG has no alpha channel"),
+                          (["--output", "height", "-o", tmp_path / "b.jpg", "--bits", "16"], "JPEG holds 8 bits"),
+                          (["--output", "height", "-o", tmp_path / "b.jpg", "--tiled"], "JPEG is written by scanlines")]:
+        r = run("render", graph_file, "--size", "8", *args)
+        assert r.exit_code == 1 and message in r.stderr, r.stderr
+        assert "Traceback" not in r.stderr
+    assert not (tmp_path / "d").exists() and not (tmp_path / "b.jpg").exists()
+
+
 def test_rock_streamed_is_byte_for_byte_the_whole_write(tmp_path):
     whole = _whole(tmp_path / "whole", ROCK, (200, 150), 128)
     r = run("render", ROCK, "--out-dir", tmp_path / "streamed", "--size", "200x150")

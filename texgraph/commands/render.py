@@ -72,8 +72,8 @@ def _plan(graphs: list[tuple[str, Graph]], out: str | None, out_dir: str | None,
     seen: dict[Path, str] = {}
     for f, graph in graphs:
         dests = _destinations(graph, f, out, out_dir, ext)
-        for path in dests.values():
-            images.check_depth(path, bits, half)
+        for name, path in dests.items():
+            images.check_depth(path, bits, half, graph.output_type(name))
             if path in seen:
                 raise CompileError(Diagnostic(f"'{f}' and '{seen[path]}' would both write '{path}'", None,
                                               hint="render them into different --out-dir folders"))
@@ -86,7 +86,7 @@ def _plan(graphs: list[tuple[str, Graph]], out: str | None, out_dir: str | None,
 
 @click.command("render")
 @click.argument("files", nargs=-1, required=True, metavar="FILE...")
-@click.option("-o", "--out", "out", metavar="IMAGE", help="Write to IMAGE (.png, .exr or .tif); one FILE only.")
+@click.option("-o", "--out", "out", metavar="IMAGE", help="Write to IMAGE (.png, .exr, .tif or .jpg); one FILE only.")
 @click.option("--out-dir", metavar="DIR", help="Write DIR/<file stem>_<output>.<ext> for every output of every FILE.")
 @click.option("--ext", type=click.Choice(images.EXTENSIONS), default=None,
               help="Image format with --out-dir  [default: png]")
@@ -99,7 +99,7 @@ def _plan(graphs: list[tuple[str, Graph]], out: str | None, out_dir: str | None,
 @set_option()
 @click.option("--tile", type=int, default=None, metavar="N",
               help=f"cpu: evaluate in tiles of NxN pixels, bounding memory  [default: {DEFAULT_TILE}]")
-@click.option("--bits", type=click.Choice(["8", "16"]), default=None, help="PNG/TIFF bits per channel  [default: 8]")
+@click.option("--bits", type=click.Choice(["8", "16"]), default=None, help="PNG/TIFF bits per channel (JPEG is 8)  [default: 8]")
 @click.option("--half", is_flag=True, help="EXR: 16-bit half floats instead of 32-bit floats.")
 @click.option("--view", default=None, metavar="VIEW",
               help="A scene's colour in PNG/TIFF: the OpenColorIO view of the 'sRGB - Display' "
@@ -131,7 +131,8 @@ def render(files: tuple[str, ...], out: str | None, out_dir: str | None, ext: st
     EXR keeps values as computed (linear float). PNG and TIFF hold 8 or 16 bits: colour outputs
     (color, rgba) are sRGB-encoded through OpenColorIO, alpha untouched; data outputs (float,
     vec2, vec3, vec4) are written raw; both are clamped to [0, 1]. In PNG and TIFF a vec2 gets a
-    third channel B = 0. A scene's 'color' (scene-linear) goes through OpenColorIO's view
+    third channel B = 0. JPEG is PNG's 8-bit encoding, compressed lossily, with no alpha (an
+    rgba or vec4 output is refused). A scene's 'color' (scene-linear) goes through OpenColorIO's view
     transform for the sRGB display instead (--view picks the view).
 
     Images are written as they render, a strip of tiles at a time, for every output at once, so
@@ -167,8 +168,10 @@ def render(files: tuple[str, ...], out: str | None, out_dir: str | None, ext: st
                                 "not both", None))
     if workers is not None and not 1 <= workers <= 1024:
         diags.append(Diagnostic(f"--workers {workers} is outside 1..1024", None))
-    if tiled and (ext == "png" or (out is not None and Path(out).suffix.lower() == ".png")):
-        diags.append(Diagnostic("--tiled is for EXR and TIFF files; PNG is written by scanlines", None))
+    chosen_ext = ext or (Path(out).suffix.lower().lstrip(".") if out is not None else "png")
+    if tiled and chosen_ext in ("png", "jpg", "jpeg"):
+        diags.append(Diagnostic(f"--tiled is for EXR and TIFF files; {'JPEG' if chosen_ext != 'png' else 'PNG'} "
+                                "is written by scanlines", None))
     udim_tiles: list[int] | None = None
     if udim is not None:
         if not BACKENDS[backend].tiled:

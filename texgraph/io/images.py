@@ -12,6 +12,11 @@ How values reach a file:
   then clamped to [0, 1] and quantised by OpenImageIO (round to nearest); write EXR to keep values
   outside [0, 1].  A vec2 output gets a third channel B = 0, because two-channel PNG and TIFF mean
   grey + alpha to every viewer.
+* **JPEG** (``.jpg``, ``.jpeg``) is encoded as PNG at 8 bits (colour through OpenColorIO to sRGB,
+  data raw, clamped and quantised), then compressed lossily by OpenImageIO's libjpeg writer at its
+  default quality.  It has no alpha: an output of four channels (``rgba``, ``vec4``) is refused,
+  as are ``--bits 16`` and ``--half``.  It is written by scanlines as PNG is, so a strip-written
+  file has the bytes of a whole-image write.
 * Alpha (the fourth channel) is written straight, never premultiplied or divided.
 * Files are written to a temporary name beside the target and renamed over it
   (:mod:`texgraph.io.atomic`), and carry no timestamp, so the same pixels give the same bytes.
@@ -35,8 +40,9 @@ if TYPE_CHECKING:
     import OpenImageIO as oiio
 
 # File extension -> OpenImageIO format name.
-FORMATS = {".png": "png", ".exr": "openexr", ".tif": "tiff", ".tiff": "tiff"}
-EXTENSIONS = ("png", "exr", "tif")
+FORMATS = {".png": "png", ".exr": "openexr", ".tif": "tiff", ".tiff": "tiff", ".jpg": "jpeg", ".jpeg": "jpeg"}
+EXTENSIONS = ("png", "exr", "tif", "jpg")
+SCANLINE_ONLY = ("png", "jpeg")  # formats that have no tiled layout
 DATA_COLORSPACE = "data"  # the Color Interop Forum's name for non-colour data; OpenImageIO knows it
 
 
@@ -45,7 +51,7 @@ def file_format(path: str | Path) -> str:
     ext = Path(path).suffix.lower()
     if ext not in FORMATS:
         raise CompileError(Diagnostic(f"cannot write '{path}': unsupported image format '{ext or '(none)'}'",
-                                      None, hint="write .png, .exr or .tif"))
+                                      None, hint="write .png, .exr, .tif or .jpg"))
     return FORMATS[ext]
 
 
@@ -94,7 +100,11 @@ def _pixel_type(fmt: str, bits: int | None, half: bool) -> str:
                                           hint="use --half for 16-bit float EXR"))
         return "half" if half else "float"
     if half:
-        raise CompileError(Diagnostic("--half applies to EXR files", None, hint="use --bits 16"))
+        raise CompileError(Diagnostic("--half applies to EXR files", None,
+                                      hint="JPEG is 8 bits" if fmt == "jpeg" else "use --bits 16"))
+    if fmt == "jpeg" and bits == 16:
+        raise CompileError(Diagnostic("JPEG holds 8 bits per channel, not 16", None,
+                                      hint="write .png or .tif for 16 bits, .exr for float"))
     if bits not in (None, 8, 16):
         raise CompileError(Diagnostic(f"{bits} bits per channel is not supported", None, hint="use 8 or 16"))
     return "uint16" if bits == 16 else "uint8"
@@ -113,9 +123,22 @@ def _encode_file(path: Path, fmt: str, pixels: np.ndarray, spec: oiio.ImageSpec)
         out.close()
 
 
-def check_depth(path: str | Path, bits: int | None, half: bool) -> None:
-    """Raise a diagnostic now (before rendering) if ``path``'s format or the depth is unsupported."""
-    _pixel_type(file_format(path), bits, half)
+def check_depth(path: str | Path, bits: int | None, half: bool, type: Type | None = None) -> None:
+    """Raise a diagnostic now (before rendering) if ``path``'s format or the depth is unsupported,
+    or (given the output's ``type``) the format cannot hold its channels."""
+    fmt = file_format(path)
+    _pixel_type(fmt, bits, half)
+    if type is not None:
+        check_channels(path, fmt, type)
+
+
+def check_channels(path: str | Path, fmt: str, type: Type) -> None:
+    """A diagnostic for an output the format cannot hold: JPEG has no alpha channel (OpenImageIO's
+    writer would drop the fourth channel without a word)."""
+    if fmt == "jpeg" and type.width == 4:
+        raise CompileError(Diagnostic(f"cannot write '{path}': JPEG has no alpha channel, and this output is "
+                                      f"{type.name} (four channels)", None,
+                                      hint="write .png, .tif or .exr, or output the .rgb as a color"))
 
 
 def write_image(path: str | Path, pixels: np.ndarray, type: Type, *, bits: int | None = None,
@@ -126,6 +149,7 @@ def write_image(path: str | Path, pixels: np.ndarray, type: Type, *, bits: int |
 
     fmt = file_format(path)
     pixel_type = _pixel_type(fmt, bits, half)
+    check_channels(path, fmt, type)
     data, names, space = encode(pixels, type, fmt, view)
     h, w, c = data.shape
     spec = oiio.ImageSpec(w, h, c, pixel_type)
@@ -168,9 +192,10 @@ class StripWriter:
         self.fmt = file_format(path)
         self.pixel_type = _pixel_type(self.fmt, bits, half)
         self.view, self.tile = view, tile
-        if tile is not None and self.fmt == "png":
-            raise CompileError(Diagnostic(f"cannot write '{path}' tiled: PNG is written by scanlines", None,
-                                          hint="tiles are for .exr and .tif"))
+        check_channels(path, self.fmt, type)
+        if tile is not None and self.fmt in SCANLINE_ONLY:
+            raise CompileError(Diagnostic(f"cannot write '{path}' tiled: {self.fmt.upper()} is written by scanlines",
+                                          None, hint="tiles are for .exr and .tif"))
         self.rows_written = 0
         self._atomic = None
         self._out = None
