@@ -70,7 +70,8 @@ def test_the_lazy_import_finder_finds_one(tmp_path):
 
 # The modules texgraph/cli.py may import lazily (by name, when a command runs): the command modules.
 LAZY_COMMAND_MODULES = {"texgraph.commands.build", "texgraph.commands.render", "texgraph.commands.tools",
-                        "texgraph.crosscheck", "texgraph.bundle", "texgraph.preview", "texgraph.mtlx.commands"}
+                        "texgraph.commands.crosscheck", "texgraph.bundle", "texgraph.preview",
+                        "texgraph.mtlx.commands"}
 
 
 def test_the_command_registry_names_only_command_modules():

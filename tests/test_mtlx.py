@@ -3,7 +3,7 @@ imported, rendered and cross-checked against MaterialX's own generated GLSL on t
 context; round trips import → export → import; the refusals; MaterialX's noise bit for bit."""
 from __future__ import annotations
 
-import re
+import json
 import sys
 from pathlib import Path
 
@@ -20,9 +20,10 @@ from texgraph.pipeline import compile_text  # noqa: E402
 CORPUS = Path(__file__).resolve().parent / "mtlx_corpus"
 DOCS = sorted(CORPUS.glob("*.mtlx"))
 # Documents whose MaterialX render texgraph approximates, with the largest difference measured at
-# 64x64 on llvmpipe (docs/materialx.md): images are colour-converted before filtering in texgraph,
-# after it in MaterialX, and texgraph filters explicitly where MaterialX uses the GPU's sampler.
-APPROXIMATED = {"image": 0.8, "tiledimage": 0.01}
+# 64x64 on llvmpipe (docs/materialx.md): texgraph filters explicitly (its analytic footprint's mip
+# level, float weights) where MaterialX's render uses the GPU's sampler (llvmpipe's level and
+# weight precision); both convert colour after filtering.
+APPROXIMATED = {"image_minified": 0.005, "tiledimage": 0.01}
 # Bit for bit: MaterialX's noise and the nodes built on it are the same float32 operations.
 EXACT = {"noise2d", "noise3d", "noise3d_vector3", "noise2d_vector2", "fractal3d", "fractal3d_vector3",
          "cellnoise2d", "cellnoise3d"}
@@ -50,17 +51,44 @@ def test_import_compiles_and_matches_materialx_glsl(path, gl_context):
 
 
 def _ir(tg: str, name: str) -> str:
-    return re.sub(r"  @ .*", "", compile_text(tg, name).graph.dump())
+    """The optimised IR of ``tg`` numbered canonically (depth first from the outputs, arguments in
+    order), with the params and textures it reads: node ids follow the order of a file's lets, which
+    an exported document's reading need not keep, while every op, argument, attribute, type, output,
+    param default and range and texture setting must be the same."""
+    g = compile_text(tg, name).graph
+    number: dict[int, int] = {}
+
+    def visit(root: int) -> None:
+        stack = [(root, False)]
+        while stack:
+            nid, ready = stack.pop()
+            if nid in number:
+                continue
+            if ready:
+                number[nid] = len(number)
+                continue
+            stack.append((nid, True))
+            stack.extend((a, False) for a in reversed(g.nodes[nid].args) if a not in number)
+    for nid in g.outputs.values():
+        visit(nid)
+    lines = []
+    for nid in sorted(number, key=number.get):
+        n = g.nodes[nid]
+        attrs = " ".join(f"{k}={v}" for k, v in n.attrs)
+        lines.append(f"%{number[nid]} = {n.op}({', '.join(f'%{number[a]}' for a in n.args)}) {{{attrs}}} : {n.type}")
+    lines += [f"output {k} = %{number[v]}" for k, v in g.outputs.items()]
+    lines += [f"param {p} = {g.params[p].type} {g.params[p].default} in {g.params[p].range}" for p in g.used_params()]
+    lines += [f"texture {t} = {g.textures[t].ref.path} {g.textures[t].texture.colorspace} {g.textures[t].defaults}"
+              for t in g.used_textures()]
+    return "\n".join(lines)
 
 
-# The documents whose round trip gives the same optimised IR today; the others (swizzles written
-# as extract/combine, colour constants, image settings) come back as an equivalent but different
-# IR, which is still open (docs/materialx.md).
-ROUND_TRIPS = {"arithmetic", "cellnoise2d", "cellnoise3d", "fractal3d", "fractal3d_vector3", "noise2d", "noise3d",
-               "noise3d_vector3", "power_abs", "vectors"}
+# Every corpus document round-trips; one that cannot would be listed here with its reason (and in
+# docs/materialx.md).
+NO_ROUND_TRIP: dict[str, str] = {}
 
 
-@pytest.mark.parametrize("path", [p for p in DOCS if p.stem in ROUND_TRIPS], ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", [p for p in DOCS if p.stem not in NO_ROUND_TRIP], ids=lambda p: p.stem)
 def test_round_trip_gives_the_same_ir(path, tmp_path):
     first, _ = translate.import_document(path, tmp_path)
     tg = tmp_path / "first.tg"
@@ -134,3 +162,49 @@ def test_mtlx_noise_matches_the_interpreter_in_float64_to_rounding():
     a = mtlx_noise.perlin3(p.astype(np.float32)).astype(np.float64)
     b = mtlx_noise.perlin3(p.astype(np.float32).astype(np.float64))
     assert np.max(np.abs(a - b)) < mtlx_noise.ROUNDING
+
+
+def test_crosscheck_against_materialx_reports_three_evaluators(gl_context, capsys):
+    code = cli.main(["crosscheck", "--against", "materialx", str(CORPUS / "noise3d.mtlx"), "--size", "32x32",
+                     "--json"], standalone_mode=False)
+    assert code == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["pass"]
+    assert set(report["outputs"]["out"]["pairs"]) == {"materialx-interpreter", "materialx-glsl", "interpreter-glsl"}
+
+
+def test_crosscheck_against_materialx_says_when_the_extra_is_missing(monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "MaterialX", None)
+    code = cli.main(["crosscheck", "--against", "materialx", str(CORPUS / "noise3d.mtlx")], standalone_mode=False)
+    assert code == 1
+    err = capsys.readouterr().err
+    assert "'materialx' package, which is not installed" in err and "texgraph[mtlx]" in err
+
+
+def test_crosscheck_against_materialx_refuses_options_of_texgraphs_own_check(capsys):
+    code = cli.main(["crosscheck", "--against", "materialx", "--calibrated", str(CORPUS / "noise3d.mtlx")],
+                    standalone_mode=False)
+    assert code == 1
+    assert "--calibrated cannot be combined with --against materialx" in capsys.readouterr().err
+
+
+def test_an_image_is_colour_converted_after_filtering_as_materialx_does():
+    tg, _ = translate.import_document(CORPUS / "image_minified.mtlx")
+    assert '"../../examples/textures/brick_albedo.png" (\n    data,' in tg
+    assert "let bricks_encoded: color = sample(bricks_file, tiled).rgb" in tg
+    assert "pow(bricks_cm_scale, 2.4)" in tg  # MaterialX's srgb_texture_to_lin_rec709 graph on the sample
+
+
+def test_a_grey_image_reads_grey_in_every_colour_channel():
+    tg, _ = translate.import_document(CORPUS / "image.mtlx")
+    assert "sample(albedo_file, tiled).rrr" in tg
+
+
+def test_export_writes_the_textures_colour_space_and_name(tmp_path):
+    src = tmp_path / "t.tg"
+    tex = Path(__file__).resolve().parents[1] / "examples" / "textures" / "brick_albedo.png"
+    src.write_text(f'texture bricks: 2d = "{tex}" (colorspace: "sRGB - Texture")\n'
+                   "output o: color = sample(bricks, uv).rgb\n")
+    xml = export.export_file(src, tmp_path)
+    assert '<image name="bricks" type="color3">' in xml
+    assert 'colorspace="srgb_texture"' in xml

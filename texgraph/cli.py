@@ -41,7 +41,8 @@ class Entry(NamedTuple):
     module: str
     attribute: str
     summary: str
-    optional: bool = False  # the CLI works without this module (only its own absence is tolerated)
+    # The CLI works without this module (only its absence is tolerated): the command is then left out.
+    requires: str = ""
 
 
 COMMANDS: dict[str, Entry] = {
@@ -61,10 +62,11 @@ COMMANDS: dict[str, Entry] = {
                  "completion, go to definition, references, outline, rename and formatting (docs/editor.md)."),
     "fmt": Entry("texgraph.commands.tools", "fmt_command",
                  "Rewrite FILEs (and the .tg files under folders) in the canonical layout, keeping comments."),
-    # The crosscheck command lives in texgraph/crosscheck.py; the other commands do not need it.
-    "crosscheck": Entry("texgraph.crosscheck", "crosscheck_command",
+    # The crosscheck command lives in texgraph/commands/crosscheck.py (over texgraph/crosscheck.py and,
+    # for --against materialx, texgraph/mtlx/check.py); the other commands do not need it.
+    "crosscheck": Entry("texgraph.commands.crosscheck", "crosscheck_command",
                         "Render FILE with the interpreter and with GLSL, compare every output pixel by pixel.",
-                        optional=True),
+                        requires="texgraph.crosscheck"),
     "bundle": Entry("texgraph.bundle", "bundle_command",
                     "Write FILE's bundle to DIR: per target its manifest (DIR/<target>.json), the function-form "
                     "GLSL (.glsl) and the complete shader (.frag), and every texture level the shader reads "
@@ -94,7 +96,7 @@ COMMANDS: dict[str, Entry] = {
 
 
 def _available(entry: Entry) -> bool:
-    return not entry.optional or importlib.util.find_spec(entry.module) is not None
+    return not entry.requires or importlib.util.find_spec(entry.requires) is not None
 
 
 class _Commands(MutableMapping):

@@ -1,4 +1,5 @@
-"""The MaterialX commands: ``import-mtlx``, ``export-mtlx`` and ``mtlx-crosscheck`` (docs/materialx.md).
+"""The MaterialX commands: ``import-mtlx``, ``export-mtlx`` and ``mtlx-crosscheck`` (docs/materialx.md;
+``crosscheck --against materialx``, texgraph/commands/crosscheck.py, runs the last).
 
 Each says clearly when the ``materialx`` package is missing (the optional extra ``texgraph[mtlx]``)
 and exits 1, as for any other mistake a user can fix.
@@ -56,16 +57,11 @@ def export_command(file: str, out: str | None) -> int:
     return EXIT_OK
 
 
-@click.command("mtlx-crosscheck")
-@click.argument("file", type=click.Path(dir_okay=False))
-@size_option("128x128")
-@click.option("--json", "as_json", is_flag=True, help="Print the report as JSON on stdout.")
-@diagnosing
-def crosscheck_command(file: str, size: str, as_json: bool) -> int:
-    """Render the MaterialX document FILE three ways: MaterialX's own generated GLSL, and texgraph's
-    interpreter and GLSL of the imported graph, all on one GL context; report every pair's largest
-    difference per output. Exit 3 when MaterialX's GLSL and texgraph's differ by more than the
-    tolerance (docs/materialx.md)."""
+def crosscheck_materialx(file: str, size: str, as_json: bool) -> int:
+    """Render the MaterialX document ``file`` three ways (MaterialX's generated GLSL, texgraph's
+    interpreter and GLSL of the imported graph) and report each pair per output: JSON on stdout, or
+    one line per output on stderr; the exit status (3 when MaterialX's and texgraph's differ by more
+    than the tolerance).  Both ``crosscheck --against materialx`` and ``mtlx-crosscheck`` run it."""
     materialx()
     w, h = parse_size(size)
     result = check_file(file, w, h)
@@ -78,3 +74,15 @@ def crosscheck_command(file: str, size: str, as_json: bool) -> int:
             click.echo(f"{status} {name}: {pairs} (tolerance {r['tolerance']:.3g})", err=True)
     return EXIT_OK if result["pass"] else EXIT_FAIL
 
+
+@click.command("mtlx-crosscheck")
+@click.argument("file", type=click.Path(dir_okay=False))
+@size_option("128x128")
+@click.option("--json", "as_json", is_flag=True, help="Print the report as JSON on stdout.")
+@diagnosing
+def crosscheck_command(file: str, size: str, as_json: bool) -> int:
+    """Render the MaterialX document FILE three ways: MaterialX's own generated GLSL, and texgraph's
+    interpreter and GLSL of the imported graph, all on one GL context; report every pair's largest
+    difference per output. Exit 3 when MaterialX's GLSL and texgraph's differ by more than the
+    tolerance (docs/materialx.md). The same as crosscheck --against materialx."""
+    return crosscheck_materialx(file, size, as_json)

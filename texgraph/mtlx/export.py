@@ -12,10 +12,12 @@ import os
 from pathlib import Path
 
 from ..diagnostics import CompileError, Diagnostic
+from ..io import color
 from ..ir import Graph, Node
 from ..pipeline import compile_file
 from . import materialx
 from .reader import stdlib
+from .translate import COLORSPACES, IMAGE_READS, image_swizzle
 
 MTYPES = {"float": "float", "vec2": "vector2", "vec3": "vector3", "vec4": "vector4", "color": "color3",
           "rgba": "color4", "int": "integer", "bool": "boolean"}
@@ -47,6 +49,30 @@ WHY = {
     "dx": "MaterialX graphs have no derivatives", "dy": "MaterialX graphs have no derivatives",
 }
 COMPARE = {"lt": "ifgreater", "gt": "ifgreater", "le": "ifgreatereq", "ge": "ifgreatereq", "eq": "ifequal"}
+WIDTHS = {"float": 1, "vector2": 2, "vector3": 3, "color3": 3, "vector4": 4, "color4": 4}
+
+
+def _indices(letters: str) -> tuple[int, ...]:
+    """A swizzle's letters (xyzw or rgba) as component indices."""
+    return tuple("xyzw".index(c) for c in letters.translate(str.maketrans("rgba", "xyzw")))
+
+
+def _texture(sample: Node):
+    """The texture a ``sample`` node reads (its TextureRef)."""
+    ref = sample.attr("tex")
+    return ref if ref is not None else next((v for _, v in sample.attrs if hasattr(v, "path")), None)
+
+
+def _colorspace(space: str) -> str | None:
+    """The MaterialX colour space of a texture loaded from OpenColorIO space ``space``: '' for data
+    or the working space (no conversion), None when texgraph's table has no name for it."""
+    if space in ("Raw", color.WORKING_SPACE):
+        return ""
+    canonical = color.config().getCanonicalName(space)
+    for mx_name, ocio_name in COLORSPACES.items():
+        if ocio_name and color.config().getCanonicalName(ocio_name) == canonical:
+            return mx_name
+    return None
 
 
 
@@ -69,6 +95,8 @@ class Exporter:
         self.done: dict[int, tuple] = {}  # node id → ("value", str) | ("node", name) | ("interface", name)
         self.diagnostics: list[Diagnostic] = []
         self.count = 0
+        self.images: dict[tuple[int, str], tuple] = {}  # (sample node, MaterialX type) → its image node
+        self.reserved: set[str] = set()
 
     def refuse(self, node: Node, why: str) -> tuple:
         self.diagnostics.append(Diagnostic(f"cannot export the op '{node.op}' to MaterialX: {why}", node.span))
@@ -76,7 +104,7 @@ class Exporter:
 
     def new(self, category: str, mtype: str, base: str = ""):
         self.count += 1
-        return self.ng.addNode(category, f"{base or category}{self.count}", mtype)
+        return self.ng.addNode(category, self.unique(f"{base or category}{self.count}"), mtype)
 
     def connect(self, node, name: str, nid: int, mtype: str | None = None) -> None:
         kind, v = self.value(nid)
@@ -131,6 +159,8 @@ class Exporter:
                 n.setInputValue("amplitude", self.mx.Vector3(1.0, 1.0, 1.0))
             n.setInputValue("pivot", 0.0)
             return ("node", n.getName())
+        if node.op == "swizzle" and self.graph.nodes[node.args[0]].op == "sample":
+            return self.sample_swizzle(node, mtype)
         if node.op == "swizzle":
             src = node.args[0]
             comps = node.attr("index")
@@ -181,7 +211,7 @@ class Exporter:
             self.connect(n, "in2", node.args[2])
             return ("node", n.getName())
         if node.op == "sample":
-            return self.image(node, mtype)
+            return self.whole_sample(node)
         return self.refuse(node, WHY.get(node.op, "MaterialX's standard library has no node that computes it"))
 
     def combine(self, parts: list[tuple], mtype: str) -> tuple:
@@ -190,17 +220,60 @@ class Exporter:
             _bind(n.addInput(f"in{i}", "float"), kind, v)
         return ("node", n.getName())
 
+    def sample_swizzle(self, node: Node, mtype: str) -> tuple:
+        """A swizzle of a ``sample``: the image node of the swizzle's type when it reads what that
+        node reads (import-mtlx's reading, texgraph/mtlx/translate.py), else per component."""
+        sample = self.graph.nodes[node.args[0]]
+        ref = _texture(sample)
+        channels = ref.texture.channels if ref is not None else 4
+        index = tuple(node.attr("index"))
+        if mtype in IMAGE_READS and index == _indices(image_swizzle(mtype, channels)):
+            return self.image(sample, mtype)
+        parts = [self.component(sample, c, channels) for c in index]
+        return parts[0] if len(parts) == 1 else self.combine(parts, mtype)
+
+    def whole_sample(self, node: Node) -> tuple:
+        """A ``sample`` used whole (RGBA): MaterialX's color4 image, or for a one-channel image
+        (which MaterialX reads as grey, grey, grey, 1) texgraph's (grey, 0, 0, 1) built from it."""
+        tex = _texture(node)
+        if tex is None or tex.texture.channels != 1:
+            return self.image(node, "color4")
+        return self.combine([self.component(node, c, 1) for c in range(4)], "color4")
+
+    def component(self, sample: Node, c: int, channels: int) -> tuple:
+        """Component ``c`` of a ``sample`` as a MaterialX source."""
+        if channels == 1:
+            return self.image(sample, "float") if c == 0 else ("value", "1.0" if c == 3 else "0.0")
+        e = self.new("extract", "float")
+        _bind(e.addInput("in", "color4"), *self.image(sample, "color4"))
+        e.setInputValue("index", c)
+        return ("node", e.getName())
+
     def image(self, node: Node, mtype: str) -> tuple:
-        ref = node.attr("tex")
-        if ref is None:
-            ref = next((v for _, v in node.attrs if hasattr(v, "path")), None)
+        """The image node of type ``mtype`` reading the ``sample`` ``node`` (one per sample and type),
+        named after its texture so that import-mtlx names the texture as it was."""
+        key = (node.id, mtype)
+        if key in self.images:
+            return self.images[key]
+        ref = _texture(node)
         if ref is None or getattr(ref.texture, "kind", "2d") != "2d":
             return self.refuse(node, "only 2d textures have a MaterialX image node")
-        n = self.new("image", "color4")
+        for setting, default, why in (("mip", "linear", "MaterialX's image is filtered with trilinear mipmaps"),
+                                      ("aniso", 1, "MaterialX's image has no anisotropy input")):
+            if node.attr(setting, default) != default:
+                return self.refuse(node, f"{setting}: {node.attr(setting)} cannot be written: {why}")
+        name = self.unique(ref.name[:-len("_file")] if ref.name.endswith("_file") else ref.name)
+        n = self.ng.addNode("image", name, mtype)
         path = Path(ref.path)
         rel = os.path.relpath(path, self.out_dir) if self.out_dir is not None else str(path)
         f = n.addInput("file", "filename")
         f.setValueString(Path(rel).as_posix())
+        space = _colorspace(ref.texture.colorspace)
+        if space is None:
+            return self.refuse(node, f"the colour space '{ref.texture.colorspace}' of texture '{ref.name}' has no "
+                                     "MaterialX name in texgraph's table (docs/materialx.md)")
+        if space:
+            f.setColorSpace(space)
         self.connect(n, "texcoord", node.args[0])
         wrap = node.attr("wrap", "repeat")
         modes = wrap if isinstance(wrap, tuple) else (wrap, wrap)
@@ -211,7 +284,19 @@ class Exporter:
         if filt is None:
             return self.refuse(node, f"MaterialX's image has no '{node.attr('filter')}' filter")
         n.setInputValue("filtertype", filt, "string")
-        return ("node", n.getName())
+        if "border" in modes:
+            n.setInputValue("default", self.mx.Color4(*node.attr("border")) if mtype == "color4" else
+                            ", ".join(repr(float(c)) for c in node.attr("border")[:WIDTHS[mtype]]), mtype)
+        self.images[key] = ("node", n.getName())
+        return self.images[key]
+
+    def unique(self, wanted: str) -> str:
+        """``wanted``, or with a number after it, not yet a node of the graph."""
+        name, k = wanted, 2
+        while self.ng.getNode(name) is not None or name in self.reserved:
+            name, k = f"{wanted}_{k}", k + 1
+        self.reserved.add(name)
+        return name
 
     def run(self) -> str:
         mx = self.mx

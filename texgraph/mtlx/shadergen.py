@@ -7,18 +7,21 @@ shader's ``VertexData`` block, which interpolation would make differ from texgra
 by rounding; here the block becomes a global set at the top of ``main`` from ``gl_FragCoord``
 exactly as texgraph's standalone shader computes its inputs (uv = gl_FragCoord.xy / resolution,
 position = (u, v, 0), normal (0, 0, 1)), so both evaluate the same points.  Textures are read
-with OpenImageIO and uploaded with mipmaps and the sampler state MaterialX's uniforms ask for.
+with OpenImageIO and uploaded with mipmaps and the sampler state MaterialX's renderer gives the
+image node's uniforms (address modes, filter type, default colour as the border).
 """
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..backends.glcontext import VERTEX, context
+from ..backends.gltextures import apply_sampler
 from ..diagnostics import CompileError, Diagnostic
+from ..textures.sampling import Sampler
 from . import materialx
 from .reader import Document, stdlib
 
@@ -29,6 +32,10 @@ VERTEX_DATA = {"texcoord_0": "tg_uv", "positionObject": "vec3(tg_uv, 0.0)", "pos
                "bitangentObject": "vec3(0.0, 1.0, 0.0)", "bitangentWorld": "vec3(0.0, 1.0, 0.0)"}
 _BLOCK = re.compile(r"in VertexData\s*\{(.*?)\}\s*vd;", re.S)
 _MAIN = re.compile(r"void main\(\)\s*\{")
+# GLTextureHandler asks for 16x anisotropy; the reference takes the document's isotropic trilinear
+# filter instead, so it is not one GPU's anisotropy rule (llvmpipe's EWA blurs a 2x minified checker
+# by 0.43 where trilinear keeps it sharp).
+MATERIALX_ANISOTROPY = 1
 
 
 @dataclass
@@ -38,6 +45,26 @@ class Shader:
     source: str
     textures: dict[str, str]  # sampler uniform → image file
     size: int  # bytes of MaterialX's own pixel shader
+    sampling: dict[str, Sampler] = field(default_factory=dict)  # sampler uniform → its image's sampling
+
+
+# MaterialX's ImageSamplingProperties enums (its image node's uniforms) → texgraph's sampler names
+_ADDRESS = {0: "border", 1: "clamp", 2: "repeat", 3: "mirror"}
+
+
+def _sampling(values: dict[str, object], variable: str) -> Sampler:
+    """The sampling MaterialX's renderer (GLTextureHandler::bindImage) gives the image whose
+    filename uniform is ``variable``: its node's address modes (constant: clamp to the border in
+    its default colour), trilinear filtering but nearest-of-nearest for 'closest' (anisotropy:
+    :data:`MATERIALX_ANISOTROPY`)."""
+    prefix = variable[:-len("file")] if variable.endswith("file") else variable + "_"
+    wrap = tuple(_ADDRESS.get(int(values.get(prefix + axis, 2)), "repeat") for axis in ("uaddressmode", "vaddressmode"))
+    closest = int(values.get(prefix + "filtertype", 1)) == 0
+    default = values.get(prefix + "default")
+    comps = [float(c) for c in str(default).split(",")] if default is not None else [0.0]
+    border = tuple((comps * 4)[:4] if len(comps) == 1 else (comps + [1.0] * 4)[:4])
+    return Sampler("nearest" if closest else "bilinear", "nearest" if closest else "linear", wrap,
+                   MATERIALX_ANISOTROPY, border)
 
 
 def _generator():
@@ -82,6 +109,7 @@ def generate(document: Document, element) -> Shader:
     m = _MAIN.search(code)
     code = code[:m.end()] + "\n    " + "\n    ".join(assigns) + code[m.end():]
     textures: dict[str, str] = {}
+    values: dict[str, object] = {}
     stage = shader.getStage(gs.PIXEL_STAGE)
     for block_name in ("PublicUniforms", "PrivateUniforms"):
         try:
@@ -90,12 +118,15 @@ def generate(document: Document, element) -> Shader:
             continue
         for i in range(uniforms.size()):
             port = uniforms[i]
-            if port.getType().getName() == "filename" and port.getValue() is not None:
+            if port.getValue() is None:
+                continue
+            values[port.getVariable()] = port.getValue().getValueString()
+            if port.getType().getName() == "filename":
                 textures[port.getVariable()] = port.getValue().getValueString()
-    return Shader(code, textures, size)
+    return Shader(code, textures, size, {v: _sampling(values, v) for v in textures})
 
 
-def _upload(ctx, path: Path):
+def _upload(ctx, path: Path, sampling: Sampler):
     import OpenImageIO as oiio
     buf = oiio.ImageBuf(str(path))
     pixels = buf.get_pixels(oiio.FLOAT)
@@ -111,8 +142,9 @@ def _upload(ctx, path: Path):
         rgba[..., 3] = 1.0
     tex = ctx.texture((w, h), 4, np.ascontiguousarray(rgba[::-1]).tobytes(), dtype="f4")
     tex.build_mipmaps()
-    tex.filter = (ctx.LINEAR_MIPMAP_LINEAR, ctx.LINEAR)
-    tex.repeat_x = tex.repeat_y = True
+    apply_sampler(tex, "2d", sampling)
+    # MaterialX magnifies linearly even for 'closest' (the min filter as apply_sampler set it)
+    tex.filter = (ctx.NEAREST_MIPMAP_NEAREST if sampling.filter == "nearest" else ctx.LINEAR_MIPMAP_LINEAR, ctx.LINEAR)
     return tex
 
 
@@ -134,7 +166,7 @@ def render(document: Document, element, width: int, height: int) -> np.ndarray:
         for uniform, file in shader.textures.items():
             if uniform not in program:
                 continue
-            tex = _upload(ctx, Path(document.path).parent / file)
+            tex = _upload(ctx, Path(document.path).parent / file, shader.sampling[uniform])
             owned.append(tex)
             tex.use(unit)
             program[uniform].value = unit

@@ -23,13 +23,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+from .. import textures
 from ..diagnostics import CompileError, Diagnostic, Span
 from ..fmt import format_text
 from ..inputs import BAKE_CONSTANTS, INPUTS
 from ..lang.parse import CONTEXTUAL_KEYWORDS, keywords
 from ..ops.registry import all_ops
 from . import materialx
-from .reader import Document
+from .reader import Document, stdlib
 
 # MaterialX type → texgraph type
 TYPES = {"float": "float", "integer": "int", "boolean": "bool", "vector2": "vec2", "vector3": "vec3",
@@ -121,6 +122,7 @@ class Translator:
         self.out_dir = Path(out_dir) if out_dir is not None else Path(document.path).parent
         self.params: list[str] = []
         self.textures: list[str] = []
+        self.declared: dict[str, str] = {}  # a texture's declaration after its name → that name
         self.lets: list[str] = []
         self.outputs: list[str] = []
         self.diagnostics: list[Diagnostic] = []
@@ -539,7 +541,15 @@ def _image(t: Translator, node, scope: Scope) -> str:
     cs = file.getActiveColorSpace()
     if cs not in COLORSPACES:
         raise Untranslatable(f"the colour space '{cs}' has no OpenColorIO counterpart in texgraph's table")
-    settings.append(f'colorspace: "{COLORSPACES[cs]}"' if COLORSPACES[cs] else "data")
+    # MaterialX converts only colour images, and after filtering (its colour-management node on the
+    # sampled value): the texels are read as data and the node's graph follows the sample.
+    converts = COLORSPACES[cs] is not None and node.getType() in ("color3", "color4")
+    manage = _colour_management(cs, node.getType()) if converts else None
+    if converts and manage is None:
+        t.error(f"MaterialX image '{node.getName()}': the standard library has no graph converting '{cs}' that "
+                "texgraph translates, so the texels are converted on load, before filtering (MaterialX converts "
+                "after it)", node, severity="warning")
+    settings.append(f'colorspace: "{COLORSPACES[cs]}"' if converts and manage is None else "data")
     modes = []
     for axis in ("uaddressmode", "vaddressmode"):
         got = t.string_input(node, axis, scope)
@@ -557,8 +567,11 @@ def _image(t: Translator, node, scope: Scope) -> str:
         got = t.string_input(node, unsupported, scope)
         if got and got[0]:
             raise Untranslatable(f"'{unsupported}' is set; texgraph reads a single frame, the file's first subimage")
-    tex = t.name(scope.prefix + node.getName() + "_file")
-    t.textures.append(f'texture {tex}: 2d = "{Path(rel).as_posix()}" ({", ".join(settings)})')
+    declaration = f'2d = "{Path(rel).as_posix()}" ({", ".join(settings)})'
+    tex = t.declared.get(declaration)
+    if tex is None:  # image nodes reading one file the same way share its texture
+        tex = t.declared[declaration] = t.name(scope.prefix + node.getName() + "_file")
+        t.textures.append(f"texture {tex}: {declaration}")
     uv = t.input_value(node, "texcoord", scope)
     border = ""
     if "border" in modes:
@@ -572,12 +585,65 @@ def _image(t: Translator, node, scope: Scope) -> str:
         comps = (comps * 4)[:4] if len(comps) == 1 else (comps + [1.0] * 4)[:4]
         border = ", border: (" + ", ".join(_number(str(c)) for c in comps) + ")"
     s = f"sample({tex}, {uv}{border})"
-    return {"float": f"{s}.r", "color3": f"{s}.rgb", "color4": s, "vector2": f"{s}.xy", "vector3": f"{s}.xyz",
-            "vector4": f"vec4({s})"}.get(node.getType()) or _refuse(f"images of type {node.getType()}")
+    if node.getType() not in IMAGE_READS:
+        raise Untranslatable(f"images of type {node.getType()} are not translated")
+    letters = image_swizzle(node.getType(), _channels(path))
+    value = s if letters == "rgba" else f"{s}.{letters}"
+    if manage is None:
+        return value
+    encoded = t.name(scope.prefix + node.getName() + "_encoded")
+    t.lets.append(f"let {encoded}: {TYPES[node.getType()]} = {value}")
+    return t.resolve(manage.getOutputs()[0], Scope(manage, {manage.getNodeDef().getActiveInputs()[0].getName(): encoded},
+                                                  scope.prefix + node.getName() + "_cm_",
+                                                  scope.anchor if _is_impl(scope.graph) else node))
 
 
-def _refuse(what: str) -> str:
-    raise Untranslatable(f"{what} are not translated")
+def _colour_management(cs: str, mtype: str):
+    """The standard library's node graph that converts an image value of type ``mtype`` from the
+    colour space ``cs`` to texgraph's working space (lin_rec709), as MaterialX's default colour
+    management does; None when it has none or one texgraph cannot translate (a matrix transform)."""
+    nd = stdlib().getNodeDef(f"ND_{cs}_to_lin_rec709_{mtype}")
+    impl = nd.getImplementation("genglsl") if nd is not None else None
+    return impl if _is_graph(impl) and _translatable(impl) else None
+
+
+def _is_graph(impl) -> bool:
+    """Whether a node definition's implementation is a node graph (not GLSL source)."""
+    return impl is not None and impl.isA(materialx().NodeGraph)
+
+
+def _translatable(graph) -> bool:
+    """Whether every node of the standard-library ``graph`` has a rule or a translatable graph."""
+    for node in graph.getNodes():
+        if node.getCategory() in LEAVES:
+            continue
+        nd = node.getNodeDef()
+        impl = nd.getImplementation("genglsl") if nd is not None else None
+        if not _is_graph(impl) or not _translatable(impl):
+            return False
+    return True
+
+
+# What MaterialX's image of each type reads of a texel (texgraph's swizzle of 'sample'), and of a
+# one-channel image, whose grey MaterialX's renderer spreads over red, green and blue (its GL
+# swizzle mask RED, RED, RED, ONE) where texgraph reads (grey, 0, 0, 1).
+IMAGE_READS = {"float": "r", "color3": "rgb", "color4": "rgba", "vector2": "xy", "vector3": "xyz", "vector4": "xyzw"}
+GREY_READS = {"float": "r", "color3": "rrr", "color4": "rrra", "vector2": "xx", "vector3": "xxx", "vector4": "xxxw"}
+
+
+def image_swizzle(mtype: str, channels: int | None) -> str:
+    """The swizzle of texgraph's ``sample`` that gives MaterialX's image of type ``mtype`` on an
+    image of ``channels`` channels."""
+    return (GREY_READS if channels == 1 else IMAGE_READS)[mtype]
+
+
+def _channels(path: Path) -> int | None:
+    """The channels texgraph's loader gives the image at ``path`` (None if it cannot read it: the
+    texture declaration then reports why)."""
+    try:
+        return textures.load(str(path), "2d", data=True).channels
+    except textures.TextureError:
+        return None
 
 
 def _rotate2d(t: Translator, node, scope: Scope) -> str:
@@ -587,9 +653,45 @@ def _rotate2d(t: Translator, node, scope: Scope) -> str:
     return (f"((cos({a}) * ({v}).x + sin({a}) * ({v}).y), (-sin({a}) * ({v}).x + cos({a}) * ({v}).y))")
 
 
+def _extracted(t: Translator, node, name: str, scope: Scope):
+    """(the node an ``extract`` reads, its index) when input ``name`` of ``node`` is connected to
+    an ``extract`` of a constant index, else None: a swizzle written as MaterialX writes it."""
+    inp = node.getInput(name)
+    if inp is None or not inp.getNodeName() or inp.hasAttribute("channels") or inp.getOutputString():
+        return None
+    src = scope.graph.getNode(inp.getNodeName())
+    if src is None or src.getCategory() != "extract":
+        return None
+    index, into = src.getInput("index"), src.getInput("in")
+    if index is None or not index.hasValueString() or into is None or not into.getNodeName() \
+            or into.hasAttribute("channels") or into.getOutputString():
+        return None
+    return into.getNodeName(), int(index.getValueString())
+
+
 def _combine(t: Translator, node, scope: Scope) -> str:
+    """combineN: its runs of ``extract``s of one node become swizzles of that node (texgraph's
+    ``v.xyz``, which export-mtlx writes as extract and combine), so a round trip keeps the IR."""
     n = {"combine2": 2, "combine3": 3, "combine4": 4}[node.getCategory()]
-    parts = [t.input_value(node, f"in{i}", scope) for i in range(1, n + 1)]
+    parts: list[str] = []
+    run: list[tuple[str, int]] = []
+
+    def close() -> None:
+        if run:
+            v = t.node_value(scope.graph.getNode(run[0][0]), scope)
+            parts.append(f"({v}).{''.join('xyzw'[i] for _, i in run)}")
+            run.clear()
+    for i in range(1, n + 1):
+        got = _extracted(t, node, f"in{i}", scope)
+        if got is not None and (not run or run[0][0] == got[0]):
+            run.append(got)
+            continue
+        close()
+        if got is not None:
+            run.append(got)
+        else:
+            parts.append(t.input_value(node, f"in{i}", scope))
+    close()
     ctor = {"color3": "color", "color4": "rgba"}.get(node.getType(), f"vec{WIDTH.get(node.getType(), n)}")
     return f"{ctor}({', '.join(parts)})"
 
@@ -616,6 +718,13 @@ def _convert(t: Translator, node, scope: Scope) -> str:
     raise Untranslatable(f"conversion from {src} to {dst} is not translated")
 
 
+def _multiply(t: Translator, node, scope: Scope) -> str:
+    """multiply; by a constant -1 it is texgraph's negation (the same value, exactly), which is how
+    export-mtlx writes ``-x``."""
+    a, b = t.input_value(node, "in1", scope), t.input_value(node, "in2", scope)
+    return f"(-{a})" if b == "-1.0" else f"({a} * {b})"
+
+
 def _if(cmp: str) -> Rule:
     return _inputs("value1", "value2", "in1", "in2")(lambda a, b, x, y: f"(if {a} {cmp} {b} then {x} else {y})")
 
@@ -623,7 +732,7 @@ def _if(cmp: str) -> Rule:
 LEAVES: dict[str, Rule] = {
     "constant": _inputs("value")(lambda v: v),
     "dot": _inputs("in")(lambda v: v),
-    "add": _binary("+"), "subtract": _binary("-"), "multiply": _binary("*"), "divide": _binary("/"),
+    "add": _binary("+"), "subtract": _binary("-"), "multiply": _multiply, "divide": _binary("/"),
     "modulo": _call("mod", "in1", "in2"), "power": _call("pow", "in1", "in2"),
     "min": _call("min", "in1", "in2"), "max": _call("max", "in1", "in2"),
     "clamp": _call("clamp", "in", "low", "high"),
