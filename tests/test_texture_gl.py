@@ -24,7 +24,7 @@ from texgraph.textures.texture import KINDS as ALL_KINDS
 U = 2.0**-24  # float32 unit roundoff
 ROOT = Path(__file__).resolve().parents[1]
 DIMS = {"1d": 1, "2d": 2, "3d": 3, "2darray": 2}
-KINDS = tuple(k for k in ALL_KINDS if k != "cube")  # cube maps: tests/test_texture_cube.py
+KINDS = tuple(k for k in ALL_KINDS if k not in ("cube", "udim"))  # cube maps: test_texture_cube.py; UDIM sets: test_udim.py
 rng = np.random.default_rng(7)
 TEXTURES = {  # small, NPOT on every axis, random texels in [0, 1)
     "1d": Texture.from_array(rng.random((1, 11, 2)).astype(np.float32), "1d"),

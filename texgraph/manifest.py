@@ -32,6 +32,7 @@ from .io import color
 from .ir import Graph
 from .passes import effects
 from .textures.images import is_data
+from .textures import udim
 from .textures.sampling import Sampler
 from .types import Type
 
@@ -42,7 +43,7 @@ SCHEMA_ID = "https://texgraph.dev/schema/manifest-v1.json"
 # Every texture is stored as float32 RGBA (missing channels 0, alpha 1): what the GL runner uploads.
 TEXEL_FORMAT = {"internal_format": "RGBA32F", "format": "RGBA", "type": "FLOAT"}
 GL_TARGET = {"1d": "TEXTURE_2D", "2d": "TEXTURE_2D", "3d": "TEXTURE_3D", "2darray": "TEXTURE_2D_ARRAY",
-             "cube": "TEXTURE_2D_ARRAY"}  # the explicit path's; a hardware cube map is TEXTURE_CUBE_MAP
+             "cube": "TEXTURE_2D_ARRAY", "udim": "TEXTURE_2D_ARRAY"}  # the explicit path's; a hardware cube map is TEXTURE_CUBE_MAP
 _GL_WRAP = {"repeat": "REPEAT", "mirror": "MIRRORED_REPEAT", "clamp": "CLAMP_TO_EDGE", "border": "CLAMP_TO_BORDER"}
 _GL_MIN = {("nearest", "none"): "NEAREST", ("bilinear", "none"): "LINEAR",
            ("nearest", "nearest"): "NEAREST_MIPMAP_NEAREST", ("bilinear", "nearest"): "LINEAR_MIPMAP_NEAREST",
@@ -157,7 +158,19 @@ def texture_contract(graph: Graph, slot: SamplerSlot, mipmapped: bool,
     }
     if tex.kind == "cube":
         contract["faces"] = ["+X", "-X", "+Y", "-Y", "+Z", "-Z"]  # layer (or cube face) f is GL's POSITIVE_X + f
+    if tex.kind == "udim":
+        contract["tiles"] = list(tex.tiles)  # layer k holds tile tiles[k]; the shader's table finds it
     return contract
+
+
+def udim_entry(info: Any, base: str | Path | None) -> dict[str, Any]:
+    """A UDIM set's tiles as the manifest lists them: each layer's tile number and source file
+    (relative to ``base`` when given, else as declared), and the GLSL constant holding the tile
+    table (generated into the shader: a host binds only the 2D array)."""
+    tiles = info.texture.tiles
+    files = [_relative(str(udim.tile_path(info.ref.path, t)), base) if base is not None
+             else udim.tile_path(info.file, t).as_posix() for t in tiles]
+    return {"tiles": list(tiles), "files": files, "table": names.udim_table(info.name)}
 
 
 def prelude(target: str) -> list[str]:
@@ -216,8 +229,10 @@ def build(graph: Graph, program: GlslProgram, standalone: bool = False, *, base:
                    "size": list(tex.size(0)), "levels": tex.level_count, "channels": tex.channels,
                    "texture": texture_contract(graph, slot, slot.texture in mipmapped,
                                                level_files.get(slot.texture))}
-        if tex.kind == "2darray":
+        if tex.kind in ("2darray", "udim"):
             sampler["layers"] = tex.layers
+        if tex.kind == "udim":
+            sampler["udim"] = udim_entry(info, base)
         if slot.hardware is not None:  # the GL sampler state to bind with it (docs/textures.md)
             hw = slot.hardware
             sampler["hardware"] = {"filter": hw.filter, "mip": hw.mip, "wrap": list(hw.wrap),

@@ -31,6 +31,11 @@ room_{face}.png      six 64x64 RGB 8-bit faces of a cube map, face = px nx py ny
 sky_latlong.exr      256x128 RGB half EXR, scene-linear: a lat-long sky (as `latlong` maps it)
                      with a horizon-to-zenith gradient, a dark ground and a sun of radiance 1000
                      at azimuth 40 degrees (towards +x from -z), elevation 30 degrees
+paint.<UDIM>.png     three 16x16 RGB 8-bit tiles of a UDIM set, sRGB: 1001 (uv [0,1]x[0,1]), 1002
+                     ([1,2]x[0,1]) and 1011 ([0,1]x[1,2]); 1012 is left out (it reads transparent
+                     black). Each has its own colour, a 1-texel light frame at its edges (where a
+                     neighbouring tile would bleed in, if tiles were filtered together) and a dark
+                     diagonal from its lower-left corner, so that orientation shows
 """
 from __future__ import annotations
 
@@ -214,6 +219,19 @@ def globe(w: int = 256, h: int = 128) -> np.ndarray:
     return np.clip(np.where(lines[..., None], np.array([0.85, 0.8, 0.6]), rgb), 0.0, 1.0)
 
 
+def udim_tiles(n: int = 16) -> dict[int, np.ndarray]:
+    """The UDIM example's tiles by number, each top row first."""
+    x, y = grid(n, n)
+    frame = ((x == 0) | (y == 0) | (x == n - 1) | (y == n - 1))[..., None]
+    diagonal = (x == n - 1 - y)[..., None]  # lower-left to upper-right (row 0 is the top)
+    grain = 0.08 * (hash2(x, y, seed=9)[..., None] - 0.5)
+    out = {}
+    for tile, colour in ((1001, (0.70, 0.22, 0.12)), (1002, (0.15, 0.45, 0.20)), (1011, (0.18, 0.28, 0.65))):
+        body = np.asarray(colour) + grain
+        out[tile] = np.clip(np.where(frame, 0.92, np.where(diagonal, 0.05, body)), 0.0, 1.0)
+    return out
+
+
 def main(argv: list[str]) -> int:
     out = Path(argv[1]) if len(argv) > 1 else ROOT / "examples" / "textures"
     out.mkdir(parents=True, exist_ok=True)
@@ -253,6 +271,8 @@ def main(argv: list[str]) -> int:
         write(out / f"room_{face}.png", px, "uint8")
     write(out / "sky_latlong.exr", latlong_sky(), "half", "lin_rec709_scene")
     write(out / "globe.png", globe(), "uint8")
+    for tile, px in udim_tiles().items():
+        write(out / f"paint.{tile}.png", px, "uint8")
     # A height map baked by texgraph itself, from the graph that says how (its first lines).
     baked = compile_file(ROOT / "examples" / "lib" / "brick_height.tg").graph
     images.write_image(out / "brick_height.png", interp.evaluate(baked, 128, 128)["height"],

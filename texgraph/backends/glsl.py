@@ -103,6 +103,11 @@ class Emitter:
         """The sampler uniform of texture ``name``."""
         return names.texture(name)
 
+    def udim_table_name(self, name: str) -> str:
+        """The constant array of the UDIM set ``name``'s tile table (declared by :meth:`uniforms`
+        with its sampler)."""
+        return names.udim_table(name)
+
     def hardware_texture_name(self, name: str, sampler: Sampler) -> str:
         """The sampler uniform through which texture ``name`` is read with the GL sampler state
         ``sampler``: one per distinct state of a texture, numbered in the order the graph's nodes
@@ -192,10 +197,16 @@ class Emitter:
         return text, inputs
 
     def uniforms(self) -> str:
-        """The declarations of the params the graph reads and of its sampler uniforms."""
+        """The declarations of the params the graph reads and of its sampler uniforms, each UDIM
+        set's sampler followed by its tile table (a constant: the same in every dialect)."""
         params = [(p.type.glsl, self.param_name(p.name)) for p in map(self.graph.params.get, self.graph.used_params())]
-        return self.dialect.declare_params(params) + \
-            "".join(self.dialect.declare_sampler(s.glsl_type, s.glsl_name, s.binding) for s in self.slots())
+        out = [self.dialect.declare_params(params)]
+        for s in self.slots():
+            out.append(self.dialect.declare_sampler(s.glsl_type, s.glsl_name, s.binding))
+            tex = self.graph.textures[s.texture].texture
+            if tex.kind == "udim":
+                out.append(texglsl.table(self.udim_table_name(s.texture), tex.tiles))
+        return "".join(out)
 
 
 @dataclass

@@ -22,7 +22,7 @@ from ..textures.sampling import Sampler
 from ..textures.texture import Texture
 from .glcontext import VERTEX, context
 
-_TARGET = {"1d": 0x0DE1, "2d": 0x0DE1, "3d": 0x806F, "2darray": 0x8C1A, "cube": 0x8C1A}
+_TARGET = {"1d": 0x0DE1, "2d": 0x0DE1, "3d": 0x806F, "2darray": 0x8C1A, "cube": 0x8C1A, "udim": 0x8C1A}
 _CUBE_MAP, _CUBE_FACE0 = 0x8513, 0x8515  # GL_TEXTURE_CUBE_MAP, _POSITIVE_X (faces follow in GL order)
 _CUBE_SEAMLESS = 0x884F  # GL_TEXTURE_CUBE_MAP_SEAMLESS
 _WRAP_PARAMS = (0x2802, 0x2803, 0x8072)  # GL_TEXTURE_WRAP_S, _T, _R
@@ -80,8 +80,9 @@ def _rgba(level: np.ndarray) -> np.ndarray:
 
 def upload(ctx, tex: Texture, hardware: bool = False, mips: bool = True):
     """A moderngl texture holding every level of ``tex`` (a 1D texture as a 2D one texel high; a
-    cube map as a 2D array of its six faces, or with ``hardware`` as a GL cube map).  Without
-    ``mips`` only level 0 (what no mip-mapped lookup reads needs no chain, texgraph/passes/effects.py)."""
+    cube map as a 2D array of its six faces, or with ``hardware`` as a GL cube map; a UDIM set as
+    a 2D array of its tiles).  Without ``mips`` only level 0 (what no mip-mapped lookup reads needs
+    no chain, texgraph/passes/effects.py)."""
     count = tex.level_count if mips else 1
     if hardware and tex.kind == "cube":
         return _upload_cube(ctx, tex, count)

@@ -3,7 +3,8 @@ emitter, its dialects, the manifest and the GL runner all read.
 
 A name from a source file is mangled as ``tg_<kind>_<name>``: ``p`` params, ``in`` built-in
 inputs, ``out`` the output functions, ``frag`` the standalone shader's fragment outputs, ``tex``
-and ``texhw<k>`` sampler uniforms, ``gbuf`` renderer-input textures.  Source names start with a
+and ``texhw<k>`` sampler uniforms, ``gbuf`` renderer-input textures, ``udim`` the tile tables of
+UDIM sets (constant arrays).  Source names start with a
 letter and never contain ``__`` (the resolver's rule), so a mangled name never has GLSL's
 reserved double underscore.  Kinds differ in their text up to the first underscore, so two
 mangled names of different kinds never meet, and no helper is named after a kind
@@ -16,7 +17,7 @@ from dataclasses import dataclass
 
 PREFIX = "tg_"
 KINDS = {"param": "p", "input": "in", "output": "out", "fragment": "frag", "texture": "tex",
-         "hardware_texture": "texhw", "gbuffer": "gbuf"}
+         "hardware_texture": "texhw", "gbuffer": "gbuf", "udim_table": "udim"}
 RESOLUTION = "tg_resolution"  # the standalone shader's viewport size uniform
 RESERVED_HELPER_NAMES = {"resolution"}
 
@@ -53,6 +54,11 @@ def hardware_texture(name: str, state: int) -> str:
     """The sampler uniform through which texture ``name`` is read with its ``state``-th GL sampler
     state (``tg_texhw`` differs from ``tg_tex_`` before any name begins)."""
     return f"{PREFIX}{KINDS['hardware_texture']}{state}_{name}"
+
+
+def udim_table(name: str) -> str:
+    """The constant array holding the tile table of the UDIM set ``name``."""
+    return mangled("udim_table", name)
 
 
 def gbuffer(name: str) -> str:

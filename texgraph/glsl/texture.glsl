@@ -255,3 +255,22 @@ vec4 tg_texture_hw_3d(sampler3D t, vec3 uvw, vec3 dx, vec3 dy, ivec3 wrap) {
     vec3 p = vec3(tg_texture_reduce(uvw.x, wrap.x), tg_texture_reduce(uvw.y, wrap.y), tg_texture_reduce(uvw.z, wrap.z));
     return textureGrad(t, p, tg_texture_deriv(dx), tg_texture_deriv(dy));
 }
+//! helper texture_udim_cell
+// The entry of a UDIM set's tile table for uv (textures/udim.py): with box = (u0, v0, columns,
+// rows) the set's tiles' bounds, tile (floor(u), floor(v)) inside it is entry
+// (floor(v) - v0) * columns + floor(u) - u0; outside it (or infinite) the table's last entry, -1.
+// NaN reads as 0.
+int tg_texture_udim_cell(vec2 uv, ivec4 box) {
+    vec2 f = floor(mix(uv, vec2(0.0), isnan(uv))) - vec2(box.xy);
+    if (f.x >= 0.0 && f.y >= 0.0 && f.x < float(box.z) && f.y < float(box.w)) return int(f.y) * box.z + int(f.x);
+    return box.z * box.w;
+}
+//! helper texture_sample_udim needs texture_udim_cell texture_sample_2darray
+// A UDIM set, uploaded as a 2D array of one layer per tile: layer `layer` (the tile uv falls in,
+// from the set's table; -1: no tile, transparent black) at fract(uv), clamped to the tile's edges
+// so that neighbouring tiles never bleed, as textures/sampling.py defines it.
+vec4 tg_texture_sample_udim(sampler2DArray t, int levels, vec2 uv, vec2 dx, vec2 dy, int layer, int filt, int mip, int amax) {
+    if (layer < 0) return vec4(0.0);
+    uv = mix(uv, vec2(0.0), isnan(uv));
+    return tg_texture_sample_2darray(t, levels, vec3(uv - floor(uv), float(layer)), dx, dy, ivec2(2), filt, mip, amax, vec4(0.0));
+}

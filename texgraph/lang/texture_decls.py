@@ -7,8 +7,9 @@ from pathlib import Path
 from .. import textures
 from ..diagnostics import CompileError, Diagnostic, did_you_mean
 from ..ir import TextureInfo, TextureRef
-from ..ops.image import wrap_modes
+from ..ops.image import UDIM_NO_HARDWARE, UDIM_NO_WRAP, wrap_modes
 from ..ops.registry import OpDef
+from ..textures import udim
 from . import ast
 from .imports import display
 
@@ -21,6 +22,8 @@ def declare_texture(d: ast.Texture, sample: OpDef, diags: list[Diagnostic]) -> T
     a warning about its pixels goes to ``diags``).  ``sample`` is the op whose settings a
     declaration may default."""
     colorspace, data, defaults = None, False, {}
+    if udim.is_pattern(d.path):
+        _refuse_udim_settings(d)
     for s in d.settings:
         if isinstance(s.value, tuple) and s.name in ("colorspace", "filter", "mip"):
             raise CompileError(Diagnostic(f"'{s.name}' of a texture is one value, not one per axis",
@@ -58,6 +61,17 @@ def declare_texture(d: ast.Texture, sample: OpDef, diags: list[Diagnostic]) -> T
         diags.append(_nonfinite_warning(d, tex.nonfinite))
     return TextureInfo(d.name, TextureRef(d.name, str(path.resolve()), tex), d.path,
                        tuple(sorted(defaults.items())), d.span)
+
+
+def _refuse_udim_settings(d: ast.Texture) -> None:
+    """A diagnostic at a setting a UDIM set cannot have: a wrap mode (each tile clamps at its
+    edges) or the hardware path."""
+    for s in d.settings:
+        if s.name == "wrap":
+            raise CompileError(Diagnostic(f"'wrap' of a texture: {UDIM_NO_WRAP}", s.span,
+                                          hint="drop the wrap setting"))
+        if s.name == "hardware":
+            raise CompileError(Diagnostic(UDIM_NO_HARDWARE, s.span, hint="drop the hardware flag"))
 
 
 def _nonfinite_warning(d: ast.Texture, count: int) -> Diagnostic:

@@ -16,14 +16,16 @@ from .. import textures
 from ..diagnostics import CompileError, Diagnostic, Span, did_you_mean
 from ..textures import glsl as texglsl
 from ..textures.sampling import MAX_ANISOTROPY
-from ..textures import cube, hardware
+from ..textures import cube, hardware, udim
 from .precision import EPS, NUMPY_ULP, Site
 from .registry import op
 
 F = "image"
 
 # Coordinate components per texture kind (a 2D array's layer is the third).
-COORD_WIDTH = {"1d": 1, "2d": 2, "3d": 3, "2darray": 3, "cube": 3}  # a cube map: a direction
+COORD_WIDTH = {"1d": 1, "2d": 2, "3d": 3, "2darray": 3, "cube": 3, "udim": 2}  # a cube map: a direction
+UDIM_NO_WRAP = "a UDIM set has no wrap mode (each tile is clamped to its edges; a uv in no tile reads transparent black)"
+UDIM_NO_HARDWARE = "the hardware sampler does not read UDIM sets; they are sampled by the explicit path"
 # Declaration settings that become defaults of these parameters of 'sample' ('hardware' is a flag).
 # Axes that take a wrap mode of their own, per texture kind (a 2D array's layer has none).
 WRAP_AXES = {"1d": ("u",), "2d": ("u", "v"), "3d": ("u", "v", "w"), "2darray": ("u", "v")}
@@ -41,6 +43,8 @@ def wrap_modes(names: list[tuple[str | None, Span]], span: Span, kind: str, what
                                           hint=did_you_mean(name, textures.WRAPS) if name else None))
     if kind == "cube":
         raise CompileError(Diagnostic(f"{what}: a cube map has no wrap mode (its faces join seamlessly)", span))
+    if kind == "udim":
+        raise CompileError(Diagnostic(f"{what}: {UDIM_NO_WRAP}", span))
     axes = WRAP_AXES.get(kind, ())
     if len(names) != len(axes):
         expected = f"{len(axes)} ({', '.join(axes)})" if axes else "one mode, not one per axis"
@@ -77,6 +81,9 @@ def _sample_numpy(ev, uv, ddx, ddy, tex, **attrs):
     out = np.zeros(texels.shape[:-1] + (4,), dtype=texels.dtype)
     out[..., 3] = 1  # missing channels read 0, alpha 1 (as GL's RGBA upload)
     out[..., :tex.channels] = texels
+    if tex.kind == "udim" and tex.channels < 4:  # in no tile: transparent black, alpha 0 too
+        u, v = np.broadcast_arrays(*(np.asarray(c, dtype=texels.dtype) for c in _components(uv, 2)))
+        out[..., 3] *= np.broadcast_to(udim.locate(tex.tiles, u, v)[0] >= 0, out.shape[:-1])
     return out
 
 
@@ -95,11 +102,12 @@ def _sample_glsl(g, node, args):
                                       hint="drop 'hardware: true' here (the explicit path has every wrap mode), "
                                            "or choose another wrap mode"))
     g.helper(texglsl.helper(tex.kind, hw is not None), user=node.op)
-    sw = {"1d": "x", "2d": "xy", "3d": "xyz", "2darray": "xy", "cube": "xyz"}[tex.kind]
+    sw = {"1d": "x", "2d": "xy", "3d": "xyz", "2darray": "xy", "cube": "xyz", "udim": "xy"}[tex.kind]
     d = (args["ddx"], args["ddy"]) if tex.kind != "2darray" else (f"{args['ddx']}.{sw}", f"{args['ddy']}.{sw}")
     name = g.texture_name(ref.name) if hw is None else g.hardware_texture_name(ref.name, hw)
+    layer = texglsl.udim_layer(g.udim_table_name(ref.name), args["uv"], tex.tiles) if tex.kind == "udim" else None
     return texglsl.call(tex.kind, name, args["uv"], *d, texglsl.literals(sampler(node), tex.kind),
-                        str(tex.level_count), hardware=hw is not None)
+                        str(tex.level_count), hardware=hw is not None, layer=layer)
 
 
 def _sample_derivative(d, node, dargs):
@@ -123,6 +131,10 @@ def _check(attrs):
         return "aniso", f"'aniso' of 'sample' is 1 (isotropic) to {MAX_ANISOTROPY}, not {attrs['aniso']}"
     if attrs["tex"].texture.kind == "cube" and attrs["wrap"] != "repeat":
         return "wrap", f"a cube map has no wrap mode (its filtering is seamless); got wrap {attrs['wrap']}"
+    if attrs["tex"].texture.kind == "udim" and attrs["wrap"] != "repeat":
+        return "wrap", f"{UDIM_NO_WRAP}; got wrap {attrs['wrap']}"
+    if attrs["tex"].texture.kind == "udim" and attrs.get("hardware"):
+        return "hardware", UDIM_NO_HARDWARE
     if attrs.get("hardware") and attrs["filter"] not in texglsl.HARDWARE_FILTERS:
         return "filter", (f"the hardware sampler has no '{attrs['filter']}' interpolation; it has "
                           f"{' and '.join(texglsl.HARDWARE_FILTERS)} (drop 'hardware: true' for the explicit path, "
@@ -223,7 +235,7 @@ def _sample_explicit(s: Site, tex):
         return _sample_cube(s, tex)
     texels = np.concatenate([lv.reshape(-1) for lv in _levels_read(tex, node)] + [np.asarray(node.attr("border"), float)])
     r, m = float(np.ptp(texels)), float(np.max(np.abs(texels)))
-    dims = {"1d": 1, "2d": 2, "3d": 3, "2darray": 2}[tex.kind]
+    dims = {"1d": 1, "2d": 2, "3d": 3, "2darray": 2, "udim": 2}[tex.kind]
     own = 8 * 2.0**-24 * m * int(node.attr("aniso"))
     if node.attr("filter") == "sharp":
         own += dims * 0.5 * TEX_COS_ABS * r
@@ -245,8 +257,10 @@ op("sample",
 `uv` is a float for a 1d texture, a vec2 for 2d, a vec3 for 3d, (u, v, layer) for a 2darray
 (the layer is rounded to the nearest whole index and clamped), and a direction for a cube map
 (GL's faces and tie rule, as `cube_face`; filtering is seamless across faces, and `wrap` and
-`border` do not apply). Parametric space is normalised:
-texel centres sit at (i + ½)/size. Channels the image lacks read 0 and alpha 1, so a grey map's
+`border` do not apply). A UDIM set (a 2d texture declared with `<UDIM>` in its file name) reads
+the tile floor(uv) at fract(uv), filtered within that tile (clamped to its edges; `wrap`, `border`
+and `hardware` do not apply), and transparent black (0, 0, 0, 0) where uv is in no tile of the set.
+Parametric space is normalised: texel centres sit at (i + ½)/size. Channels the image lacks read 0 and alpha 1, so a grey map's
 value is `.r` (the border colour too keeps only the image's channels). `wrap` (repeat, mirrored repeat, clamp to edge, clamp to the `border` colour;
 one mode for every axis, or one per axis, `wrap: (repeat, clamp)` for u and v) and
 `filter` (nearest; bilinear; bicubic, the Catmull–Rom kernel; sharp, cosine-weighted; smooth,

@@ -26,6 +26,9 @@ are in docs/textures.md.  In brief, for a tap coordinate ``u`` on an axis of ``n
   template do.
 
 A 1D texture is sampled as a 2D texture one texel high at ``v = ½`` with clamp to edge in v.
+A UDIM set (:mod:`~texgraph.textures.udim`) is sampled at uv as its layer of tile ``floor(uv)``
+at ``fract(uv)``, clamped to edge at the tile's sides (so neighbouring tiles never bleed into each
+other), and reads 0 in every channel where uv is in no tile of the set (transparent black).
 Derivative components are made finite first (NaN → 0, clamped to ±2^32: a footprint of 2^32
 texture widths already selects the coarsest level), so every result is finite.
 """
@@ -37,14 +40,15 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ..types import PRECISIONS
-from .texture import Texture
+from . import udim
+from .texture import LAYERED, Texture
 
 WRAPS = ("repeat", "mirror", "clamp", "border")
 FILTERS = ("nearest", "bilinear", "bicubic", "sharp", "smooth")
 MIPS = ("none", "nearest", "linear")
 MAX_ANISOTROPY = 16
 DERIV_LIMIT = 2.0**32
-_SPATIAL = {"1d": 1, "2d": 2, "3d": 3, "2darray": 2}
+_SPATIAL = {"1d": 1, "2d": 2, "3d": 3, "2darray": 2, "udim": 2}
 
 
 @dataclass(frozen=True)
@@ -293,12 +297,37 @@ def sample(tex: Texture, sampler: Sampler, coords: Sequence, dx: Sequence | None
     ``dy`` likewise (None: zero, i.e. the finest level).  Returns ``shape + (channels,)`` in the
     precision's float type ('f32' mirrors GLSL, 'f64' is the reference).  A cube map takes a
     direction (x, y, z) and its derivatives: :func:`texgraph.textures.cube.sample` (and
-    :func:`texgraph.textures.lookup.sample` takes either kind)."""
+    :func:`texgraph.textures.lookup.sample` takes either kind).  A UDIM set takes (u, v) and
+    their derivatives (the module docstring)."""
     if tex.kind == "cube":
         raise ValueError("a cube map is sampled by texgraph.textures.cube.sample")
+    if tex.kind == "udim":
+        return _sample_udim(tex, sampler, coords, dx, dy, precision)
+    return _sample_texels(tex, sampler, coords, dx, dy, precision)
+
+
+def _sample_udim(tex: Texture, sampler: Sampler, coords: Sequence, dx: Sequence | None, dy: Sequence | None,
+                 precision: str) -> np.ndarray:
+    """A UDIM set at uv ``coords``: each point's tile layer at ``fract(uv)``, as a 2D array's layer
+    with clamp to edge (``sampler``'s wrap and border do not apply); 0 where uv is in no tile."""
+    if len(coords) != 2:
+        raise ValueError(f"a udim texture takes 2 coordinates, not {len(coords)}")
+    F = PRECISIONS[precision]
+    u, v = np.broadcast_arrays(np.asarray(coords[0], dtype=F), np.asarray(coords[1], dtype=F))
+    layer, s, t = udim.locate(tex.tiles, u, v)
+    within = Sampler(sampler.filter, sampler.mip, "clamp", sampler.anisotropy)
+    out = _sample_texels(tex, within, (s, t, layer.astype(F)), dx, dy, precision)
+    out[np.broadcast_to(layer < 0, out.shape[:-1])] = 0
+    return out
+
+
+def _sample_texels(tex: Texture, sampler: Sampler, coords: Sequence, dx: Sequence | None, dy: Sequence | None,
+                   precision: str) -> np.ndarray:
+    """:func:`sample` of every kind but cube maps and UDIM sets, whose layers it samples as a 2D
+    array's (coordinates u, v, layer)."""
     F = PRECISIONS[precision]
     dims = _SPATIAL[tex.kind]
-    ncoords = dims + (tex.kind == "2darray")
+    ncoords = dims + (tex.kind in LAYERED)
     if len(coords) != ncoords:
         raise ValueError(f"a {tex.kind} texture takes {ncoords} coordinates, not {len(coords)}")
     zeros = [0.0] * dims
@@ -310,7 +339,7 @@ def sample(tex: Texture, sampler: Sampler, coords: Sequence, dx: Sequence | None
     flat = [a.reshape(-1) for a in arrays]
     pts, dxs, dys = flat[:dims], flat[ncoords:ncoords + dims], flat[ncoords + dims:]
     layer = None
-    if tex.kind == "2darray":
+    if tex.kind in LAYERED:
         r = np.where(np.isnan(flat[dims]), 0, flat[dims]).astype(F)
         layer = np.clip(np.floor(r + F(0.5)), 0, tex.layers - 1).astype(np.int64)
     wraps = sampler.wraps(dims)

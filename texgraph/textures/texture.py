@@ -20,6 +20,11 @@ Kinds and how their texels are laid out (``levels[l]`` is ``(slices, height, wid
     the face's file, as GL takes cube faces; :mod:`~texgraph.textures.cube` samples it.  A path
     with ``{face}`` names six files (``{face}`` replaced by px, nx, py, ny, pz, nz); a path without
     it is one file of six subimages in that order.
+``udim``
+    a UDIM set (:mod:`~texgraph.textures.udim`): a ``2d`` texture declared with ``<UDIM>`` in its
+    file name loads every tile file that exists as one layer, in tile order (``tiles[k]`` is layer
+    ``k``'s tile number), all of one size and channel count; each layer has its own 2D pyramid, as
+    an array's layers do.  It is sampled by uv, the tile ``floor(uv)`` at ``fract(uv)``.
 """
 from __future__ import annotations
 
@@ -31,14 +36,15 @@ from pathlib import Path
 import numpy as np
 
 from ..io import color
-from . import pyramid
+from . import pyramid, udim
 from .errors import TextureError
-from .images import read_image
+from .images import MAX_TEXELS, read_image
 
-KINDS = ("1d", "2d", "3d", "2darray", "cube")
+KINDS = ("1d", "2d", "3d", "2darray", "cube", "udim")
 FACES = ("px", "nx", "py", "ny", "pz", "nz")  # GL's face order, as {face} spells them
 # Array axes of (slices, height, width, channels) that each kind's pyramid filters.
-_FILTERED_AXES = {"1d": (2,), "2d": (1, 2), "3d": (0, 1, 2), "2darray": (1, 2), "cube": (1, 2)}
+_FILTERED_AXES = {"1d": (2,), "2d": (1, 2), "3d": (0, 1, 2), "2darray": (1, 2), "cube": (1, 2), "udim": (1, 2)}
+LAYERED = ("2darray", "udim")  # kinds whose slices are layers, each sampled on its own
 
 
 @dataclass(frozen=True, eq=False)
@@ -53,6 +59,7 @@ class Texture:
     colorspace: str = color.WORKING_SPACE
     path: str | None = None
     nonfinite: int = 0  # NaN/Inf channel values the loader replaced
+    tiles: tuple[int, ...] = ()  # a UDIM set's tile number of each layer, ascending
     _sizes: tuple[tuple[int, ...], ...] = field(init=False, repr=False)
     _chain: list = field(init=False, repr=False, default_factory=list)  # [the levels], once built
 
@@ -93,14 +100,15 @@ class Texture:
 
     def _spatial(self, shape: tuple[int, ...]) -> tuple[int, ...]:
         s, h, w, _ = shape
-        return {"1d": (w,), "2d": (w, h), "3d": (w, h, s), "2darray": (w, h), "cube": (w, h)}[self.kind]
+        return {"1d": (w,), "2d": (w, h), "3d": (w, h, s), "2darray": (w, h), "cube": (w, h), "udim": (w, h)}[self.kind]
 
     @staticmethod
     def from_array(texels: np.ndarray, kind: str = "2d", colorspace: str = color.WORKING_SPACE,
-                   path: str | None = None, nonfinite: int = 0) -> "Texture":
+                   path: str | None = None, nonfinite: int = 0, tiles: tuple[int, ...] = ()) -> "Texture":
         """A texture of working-space ``texels``: ``(height, width, channels)`` for 1D and 2D,
-        ``(slices, height, width, channels)`` for 3D, arrays and cube maps (six faces); row 0 is
-        the bottom row (for a cube face: GL's t = 0, the top row of its file)."""
+        ``(slices, height, width, channels)`` for 3D, arrays, cube maps (six faces) and UDIM sets
+        (one layer per tile of ``tiles``, ascending tile numbers); row 0 is the bottom row (for a
+        cube face: GL's t = 0, the top row of its file)."""
         if kind not in KINDS:
             raise ValueError(f"unknown texture kind {kind!r}; expected one of {', '.join(KINDS)}")
         a = np.asarray(texels, dtype=np.float32)
@@ -114,11 +122,15 @@ class Texture:
             raise ValueError(f"a 1d texture is one texel high, not {a.shape[1]}")
         if kind == "cube" and (a.shape[0] != 6 or a.shape[1] != a.shape[2]):
             raise ValueError(f"a cube map has six square faces, not texels of shape {a.shape}")
+        if kind == "udim":
+            _check_tiles(tuple(tiles), a.shape[0])
+        elif tiles:
+            raise ValueError(f"only a UDIM set has tiles, not a {kind} texture")
         if not np.all(np.isfinite(a)):
             raise ValueError("texels must be finite (the loader replaces NaN and Inf)")
         base = np.ascontiguousarray(a, dtype=np.float32)
         base.flags.writeable = False
-        return Texture(kind, base, colorspace, path, nonfinite)
+        return Texture(kind, base, colorspace, path, nonfinite, tuple(int(t) for t in tiles))
 
     @property
     def channels(self) -> int:
@@ -126,8 +138,8 @@ class Texture:
 
     @property
     def layers(self) -> int:
-        """Layers of a 2D array (1 for every other kind)."""
-        return self.base.shape[0] if self.kind == "2darray" else 1
+        """Layers of a 2D array or a UDIM set (1 for every other kind)."""
+        return self.base.shape[0] if self.kind in LAYERED else 1
 
     @property
     def level_count(self) -> int:
@@ -144,10 +156,15 @@ def load(path: str | Path, kind: str = "2d", *, colorspace: str | None = None,
     """The texture in ``path`` (read once and cached by path, modification time, kind and colour
     handling; the pyramid is built with it).  ``colorspace`` overrides the file's colour space,
     ``data`` marks a data map (raw, no conversion).  A cube map's path may name its six faces with
-    ``{face}`` (see the module docstring).  Raises
-    :class:`~texgraph.textures.errors.TextureError`."""
+    ``{face}``, a 2d texture's the tiles of a UDIM set with ``<UDIM>`` (a texture of kind
+    ``udim``; see the module docstring).  Raises :class:`~texgraph.textures.errors.TextureError`."""
     if kind not in KINDS:
         raise ValueError(f"unknown texture kind {kind!r}; expected one of {', '.join(KINDS)}")
+    if udim.is_pattern(path):
+        if kind not in ("2d", "udim"):
+            raise TextureError(f"'{path}' names the tiles of a UDIM set, which is a 2d texture, not {kind}",
+                               hint=f"declare it as a 2d texture, or drop {udim.TOKEN} from the path")
+        kind = "udim"
     stamps = tuple(_stamp(f) for f in files(path, kind))
     return _load(os.path.abspath(path), str(path), stamps, kind, colorspace, data, color.config_name(),
                  color.WORKING_SPACE)
@@ -155,10 +172,13 @@ def load(path: str | Path, kind: str = "2d", *, colorspace: str | None = None,
 
 def files(path: str | Path, kind: str) -> list[str]:
     """The files a texture of ``kind`` declared with ``path`` reads: a cube map's six faces when
-    the path holds ``{face}``, else the path itself."""
+    the path holds ``{face}``, a UDIM set's tiles that exist when it holds ``<UDIM>``, else the
+    path itself."""
     shown = str(path)
     if kind == "cube" and "{face}" in shown:
         return [shown.replace("{face}", f) for f in FACES]
+    if kind in ("2d", "udim") and udim.is_pattern(shown):
+        return [str(p) for p in udim.expand(shown).values()]
     return [shown]
 
 
@@ -176,6 +196,8 @@ def _load(resolved: str, shown: str, stamps: tuple[tuple[int, int], ...], kind: 
     # Read through the path as given, so that messages show it; ``resolved`` only keys the cache.
     if kind == "cube":
         return _load_cube(shown, colorspace, data)
+    if kind == "udim":
+        return _load_udim(shown, colorspace, data)
     image = read_image(shown, all_subimages=kind in ("3d", "2darray"), colorspace=colorspace,
                        data=data)
     px = image.texels
@@ -214,6 +236,47 @@ def _load_cube(shown: str, colorspace: str | None, data: bool) -> Texture:
     texels = np.stack(faces)[:, ::-1]  # back to the file's row order: row 0 is t = 0
     return Texture.from_array(texels, "cube", images[0].colorspace, shown,
                               sum(im.nonfinite for im in images))
+
+
+_UDIM_HINT = (f"a UDIM set's tiles are files named with their tile number (1001 to 1999) in place of "
+              f"{udim.TOKEN}, all of one size and channel count")
+
+
+def _load_udim(shown: str, colorspace: str | None, data: bool) -> Texture:
+    """Every tile file of the UDIM pattern ``shown`` that exists, each read (and colour-converted)
+    on its own, checked to be of one size and channel count, as the layers of one texture in tile
+    order; the texel limit is checked from the first tile's size, before the others are read."""
+    try:
+        udim.check_pattern(shown)
+    except ValueError as e:
+        raise TextureError(str(e), hint=_UDIM_HINT) from None
+    found = udim.expand(shown)
+    if not found:
+        raise TextureError(f"no file matches the UDIM pattern '{shown}'",
+                           hint=f"the first tile would be '{udim.tile_path(shown, udim.FIRST)}'; {_UDIM_HINT}")
+    images: list = []
+    for path in found.values():
+        image = read_image(str(path), colorspace=colorspace, data=data)
+        _, h, w, c = image.texels.shape
+        if not images and len(found) * w * h > MAX_TEXELS:
+            raise TextureError(f"the UDIM set '{shown}' is {len(found)} tiles of {w}x{h}, {len(found) * w * h} "
+                               f"texels; the limit is {MAX_TEXELS}", hint="use smaller tiles, or fewer")
+        if images and image.texels.shape != images[0].texels.shape:
+            _, h0, w0, c0 = images[0].texels.shape
+            raise TextureError(f"UDIM tile '{path}' is {w}x{h} with {c} channel{'s' if c != 1 else ''}, tile "
+                               f"'{images[0].path}' is {w0}x{h0} with {c0}", hint=_UDIM_HINT)
+        images.append(image)
+    return Texture.from_array(np.concatenate([im.texels for im in images]), "udim", images[0].colorspace, shown,
+                              sum(im.nonfinite for im in images), tiles=tuple(found))
+
+
+def _check_tiles(tiles: tuple[int, ...], layers: int) -> None:
+    """A :class:`ValueError` unless ``tiles`` numbers each of ``layers`` layers of a UDIM set with a
+    distinct tile, ascending."""
+    if len(tiles) != layers or list(tiles) != sorted(set(tiles)) or \
+            not all(udim.FIRST <= t <= udim.LAST for t in tiles):
+        raise ValueError(f"a UDIM set of {layers} layers needs {layers} ascending tile numbers in "
+                         f"{udim.FIRST}..{udim.LAST}, not {tiles}")
 
 
 def cache_clear() -> None:

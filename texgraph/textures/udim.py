@@ -7,6 +7,12 @@ and ``v`` in 0..99 (tiles 1001 to 1999).  A file name spells its tile with the `
 ``texgraph render --udim`` bakes one image per tile: the tiles are given as numbers and ranges
 (``1001-1004,1011``) or found from a mesh's uv range (every tile a triangle's uv bounds reach), and
 each image is the bake over its tile's uv square (:func:`offset`), written to :func:`tile_path`.
+
+A texture declared with ``<UDIM>`` in its file name (``texture rock: 2d = "rock.<UDIM>.png"``)
+reads every tile that exists (:func:`expand`) as one layer of a UDIM set, in tile order; a sample
+at uv reads tile ``floor(uv)`` at ``fract(uv)``, the layer :func:`locate` finds through the set's
+:func:`layer_table` (the GLSL's is :func:`glsl_table`, a constant array).  A uv in no tile of the
+set reads transparent black.
 """
 from __future__ import annotations
 
@@ -118,6 +124,60 @@ def tile_path(path: str | Path, tile: int) -> Path:
     return p.with_name(f"{p.stem}.{tile}{p.suffix}")
 
 
+def is_pattern(path: str | Path) -> bool:
+    """Whether ``path`` names a UDIM set: ``<UDIM>`` in it (in a folder's name too, which
+    :func:`check_pattern` then refuses)."""
+    return TOKEN in str(path)
+
+
+def check_pattern(path: str | Path) -> None:
+    """A :class:`ValueError` saying what is wrong with a UDIM pattern whose token is misplaced."""
+    p = Path(path)
+    if TOKEN in str(p.parent):
+        raise ValueError(f"'{path}': the {TOKEN} token belongs in the file name, not in a folder")
+    if p.name.count(TOKEN) > 1:
+        raise ValueError(f"'{path}' has {p.name.count(TOKEN)} {TOKEN} tokens; a tile's file name has one")
+
+
+def layer_table(tiles: tuple[int, ...]) -> np.ndarray:
+    """The layer of each of the 1000 tiles (index ``tile − 1001``) in a set of ``tiles`` (its
+    layers' tile numbers, ascending), −1 for a tile the set lacks."""
+    table = np.full(LAST - FIRST + 1, -1, dtype=np.int64)
+    table[np.asarray(tiles, dtype=np.int64) - FIRST] = np.arange(len(tiles))
+    return table
+
+
+def locate(tiles: tuple[int, ...], u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The layer (−1: no tile of the set) and the tile's coordinates ``fract(uv)`` of each point
+    (``u``, ``v`` of one float type; NaN reads as 0, an infinite coordinate is in no tile).  The
+    GLSL's ``tg_texture_udim_cell`` and ``tg_texture_sample_udim`` do the same float operations."""
+    F = u.dtype.type
+    u = np.where(np.isnan(u), F(0), u).astype(u.dtype)
+    v = np.where(np.isnan(v), F(0), v).astype(v.dtype)
+    fu, fv = np.floor(u), np.floor(v)
+    inside = (fu >= 0) & (fu <= 9) & (fv >= 0) & (fv <= 99)
+    index = np.where(inside, fu + F(10) * fv, F(0)).astype(np.int64)
+    layer = np.where(inside, layer_table(tiles)[index], -1)
+    found = layer >= 0
+    # u − floor(u) is exact; points in no tile get 0 (their value is transparent black anyway)
+    s = np.where(found, u, F(0)) - np.where(found, fu, F(0))
+    t = np.where(found, v, F(0)) - np.where(found, fv, F(0))
+    return layer, s.astype(u.dtype), t.astype(v.dtype)
+
+
+def glsl_table(tiles: tuple[int, ...]) -> tuple[tuple[int, int, int, int], list[int]]:
+    """The GLSL's form of a set's table: the box ``(u0, v0, columns, rows)`` of its tiles and the
+    layer of each tile in it, row by row (−1 where the set has no tile), then one −1 more, the
+    entry ``tg_texture_udim_cell`` gives a uv outside the box."""
+    corners = [offset(t) for t in tiles]
+    u0, v0 = min(c[0] for c in corners), min(c[1] for c in corners)
+    cols = max(c[0] for c in corners) - u0 + 1
+    rows = max(c[1] for c in corners) - v0 + 1
+    table = layer_table(tiles)
+    entries = [int(table[number(u0 + i, v0 + j) - FIRST]) for j in range(rows) for i in range(cols)]
+    return (u0, v0, cols, rows), entries + [-1]
+
+
 def expand(pattern: str | Path) -> dict[int, Path]:
     """The files a ``<UDIM>`` pattern names that exist, by tile number."""
     p = Path(pattern)
@@ -132,4 +192,5 @@ def expand(pattern: str | Path) -> dict[int, Path]:
     return dict(sorted(found.items()))
 
 
-__all__ = ["TOKEN", "expand", "number", "offset", "parse_tiles", "tile_path", "tiles_of_mesh", "tiles_of_uvs"]
+__all__ = ["TOKEN", "check_pattern", "expand", "glsl_table", "is_pattern", "layer_table", "locate", "number", "offset",
+           "parse_tiles", "tile_path", "tiles_of_mesh", "tiles_of_uvs"]
