@@ -142,6 +142,15 @@ def test_a_udim_texture_reads_every_tile_as_a_layer(udim_set):
     assert udim.glsl_table(SET) == ((0, 0, 3, 2), [0, 1, -1, 2, -1, 3, -1])
 
 
+def test_a_tile_added_or_removed_reloads_the_set(udim_set):
+    assert textures.load(udim_set, "2d").tiles == SET
+    extra = Path(str(udim_set).replace("<UDIM>", "1012"))
+    write_tile(extra, tile_texels(1012))
+    assert textures.load(udim_set, "2d").tiles == (1001, 1002, 1011, 1012, 1013)  # the stamps changed
+    extra.unlink()
+    assert textures.load(udim_set, "2d").tiles == SET
+
+
 def test_a_sample_reads_its_tile_at_fract_uv_and_never_its_neighbour(udim_set):
     tex = textures.load(udim_set, "2d", data=True)
     layers = textures.Texture.from_array(tex.level(0), "2darray")
