@@ -217,9 +217,9 @@ PIXEL_DIFFERENCE = {"sample"}
 # what it holds out of every derivative (parallax's shifted uv keeps the original uv's).
 ZERO_BY_DEFINITION = {"hold"}
 # Composites whose value goes through a `sample` nonlinearly (parallax's march: the secant of two
-# lookups): the chain rule carries sample's difference across the pixel, which no difference of
+# lookups; its shadow's: the largest of many, clamped): the chain rule carries sample's difference across the pixel, which no difference of
 # the whole reproduces; their derivative is checked finite here and against GL below.
-THROUGH_SAMPLE = {"parallax_march"}
+THROUGH_SAMPLE = {"parallax_march", "parallax_shadow_march"}
 
 
 @pytest.mark.parametrize("name", DIFFERENTIABLE)

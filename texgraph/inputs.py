@@ -27,12 +27,15 @@ INPUTS: dict[str, tuple[Type, str]] = {
     "bitangent": (VEC3, "World-space unit bitangent: the direction of increasing v. In a 2D bake "
                         "(0, 1, 0)."),
     "view": (VEC3, "World-space unit vector from the surface toward the eye. In a 2D bake (0, 0, 1)."),
+    "to_light": (VEC3, "World-space unit vector from the surface toward the scene's first light "
+                       "((0, 0, 0) in a scene without lights). In a 2D bake (0, 0, 1), straight above."),
 }
 
 # The values of the surface inputs that do not vary over a 2D bake.
 BAKE_CONSTANTS: dict[str, tuple[float, ...]] = {
     "normal": (0.0, 0.0, 1.0), "world_normal": (0.0, 0.0, 1.0), "eye_normal": (0.0, 0.0, 1.0),
     "tangent": (1.0, 0.0, 0.0), "bitangent": (0.0, 1.0, 0.0), "view": (0.0, 0.0, 1.0),
+    "to_light": (0.0, 0.0, 1.0),
 }
 # Inputs that equal ``position`` in a 2D bake.
 BAKE_ALIASES: dict[str, str] = {"world_position": "position", "eye_position": "position"}

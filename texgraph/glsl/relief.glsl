@@ -26,3 +26,29 @@ vec2 tg_parallax_march(sampler2D t, int levels, vec2 uv, vec2 ddx, vec2 ddy, ive
     }
     return shift;
 }
+
+//! helper parallax_shadow_march needs texture_sample_2d div:float
+// parallax_shadow_march (ops/relief.py): the occlusion of the point at uv, height h0, along the
+// light's ray over uv + run*t at height h0 + (1 - h0)*t, tested at t_j = j/n, j = 1 .. n-1: the
+// running maximum of (h_j > z_j ? 1 : 0) (hard) or clamp((h_j - z_j)*(1 - t_j)/penumbra, 0, 1)
+// (soft), ended once it is 1. The expansion's operations in its order; the bound is 128.
+float tg_parallax_shadow_march(sampler2D t, int levels, vec2 uv, vec2 ddx, vec2 ddy, ivec2 wrap, int filt,
+                               int mip, vec4 border, vec2 run, float h0, float steps, float penumbra,
+                               int max_steps, bool hard) {
+    float n = min(max(steps, 1.0), float(max_steps));
+    float step = tg_div(1.0, n);
+    float rise = 1.0 - h0;
+    float acc = 0.0;
+    for (int j = 1; j < 128; j++) {
+        float k = float(j);
+        if (k >= n) break;
+        float tj = k * step;
+        float h = min(max(tg_texture_sample_2d(t, levels, uv + run * tj, ddx, ddy, wrap, filt, mip, 1, border).x,
+                          0.0), 1.0);
+        float z = h0 + rise * tj;
+        float s = hard ? (h > z ? 1.0 : 0.0) : min(max(tg_div((h - z) * (1.0 - tj), penumbra), 0.0), 1.0);
+        acc = max(acc, s);
+        if (acc >= 1.0 || k + 1.0 >= n) break;
+    }
+    return acc;
+}

@@ -279,17 +279,24 @@ def _height_texture(attrs: dict, pname: str = "tex") -> tuple[str, str] | None:
     return None
 
 
-def _check_steps(attrs: dict) -> tuple[str, str] | None:
-    problem = _height_texture(attrs)
-    if problem:
-        return problem
-    for name in ("min_steps", "max_steps"):
-        if name in attrs and not 1 <= attrs[name] <= MAX_PARALLAX_STEPS:
-            return name, f"'{name}' of parallax is 1 to {MAX_PARALLAX_STEPS}, not {attrs[name]}"
-    if attrs.get("min_steps", 1) > attrs.get("max_steps", MAX_PARALLAX_STEPS):
-        return "min_steps", (f"'min_steps' ({attrs['min_steps']}) is more than 'max_steps' ({attrs['max_steps']}); "
-                             "give min_steps ≤ max_steps (equal for a fixed count)")
-    return None
+def _steps_check(op_name: str):
+    """The attribute check of a march called ``op_name`` in its messages: a height map, and step
+    counts from 1 to the GLSL loop's bound with min ≤ max."""
+    def check(attrs: dict) -> tuple[str, str] | None:
+        problem = _height_texture(attrs)
+        if problem:
+            return problem
+        for name in ("min_steps", "max_steps"):
+            if name in attrs and not 1 <= attrs[name] <= MAX_PARALLAX_STEPS:
+                return name, f"'{name}' of {op_name} is 1 to {MAX_PARALLAX_STEPS}, not {attrs[name]}"
+        if attrs.get("min_steps", 1) > attrs.get("max_steps", MAX_PARALLAX_STEPS):
+            return "min_steps", (f"'min_steps' ({attrs['min_steps']}) is more than 'max_steps' ({attrs['max_steps']}); "
+                                 "give min_steps ≤ max_steps (equal for a fixed count)")
+        return None
+    return check
+
+
+_check_steps = _steps_check("parallax")
 
 
 def _sample_height(b: NodeBuilder, node: Node, c: int, ddx: int, ddy: int) -> int:
@@ -372,11 +379,25 @@ pixels that have not hit yet (docs/relief.md).""",
           effect=None)
 
 
-def _tangent_view(b: NodeBuilder, view: int) -> int:
-    """The unit tangent-space direction toward the eye: the surface's own (the `view` input in
-    the tangent frame) for the default `view`, else `view` normalised ((0, 0, 1) where it is 0)."""
+def _adaptive_steps(b: NodeBuilder, node: Node, run: int, ddx: int, ddy: int) -> int:
+    """One step per texel of the level the lookups read (the texel of level 0, or the footprint's
+    length if larger) along a march's run ``run`` in uv, between min_steps and max_steps."""
+    w, h = node.attr("tex").texture.size(0)
+    texel = b.const(1.0 / max(w, h))
+    if node.attr("mip") != "none":
+        foot = b.op("max", (b.op("length", (ddx,), FLOAT), b.op("length", (ddy,), FLOAT)), FLOAT)
+        foot = _select(b, _cmp(b, "lt", foot, b.const(1e30)), foot, b.const(1e30))  # NaN, ∞: huge
+        texel = b.op("max", (texel, foot), FLOAT)
+    count = b.op("ceil", (b.div(b.op("length", (run,), FLOAT), texel),), FLOAT)
+    return b.op("clamp", (count, b.const(float(node.attr("min_steps"))), b.const(float(node.attr("max_steps")))), FLOAT)
+
+
+def _tangent_view(b: NodeBuilder, view: int, surface: str = "view") -> int:
+    """The unit tangent-space direction toward the eye (or, with ``surface="to_light"``, toward
+    the first light): the surface's own (that input in the tangent frame) for the default
+    argument, else the argument normalised ((0, 0, 1) where it is 0)."""
     if _constant(b, view) == AUTO:
-        v = b.input("view", VEC3)
+        v = b.input(surface, VEC3)
         comps = [b.dot(v, b.input(name, VEC3)) for name in ("tangent", "bitangent", "world_normal")]
         return b.op("construct", tuple(comps), VEC3)
     return _unit_or(b, view, b.const(UP, VEC3))
@@ -402,16 +423,7 @@ def _parallax(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
         return b.add(uv, hold(b, _marked(b, node, offset, f"{PARALLAX_KIND[mode]} '{node.op}'")))
     vz = b.op("max", (b.op("abs", (b.swizzle(vt, 2),), FLOAT), b.const(VIEW_Z_MIN)), FLOAT)
     shift = b.neg(b.mul(xy, b.div(scale, vz)))
-    # Steps: one per texel of the level the lookups read (the texel of level 0, or the footprint's
-    # length if larger), along the ray's whole run in uv; between min_steps and max_steps.
-    w, h = node.attr("tex").texture.size(0)
-    texel = b.const(1.0 / max(w, h))
-    if node.attr("mip") != "none":
-        foot = b.op("max", (b.op("length", (ddx,), FLOAT), b.op("length", (ddy,), FLOAT)), FLOAT)
-        foot = _select(b, _cmp(b, "lt", foot, b.const(1e30)), foot, b.const(1e30))  # NaN, ∞: huge
-        texel = b.op("max", (texel, foot), FLOAT)
-    run = b.op("ceil", (b.div(b.op("length", (shift,), FLOAT), texel),), FLOAT)
-    steps = b.op("clamp", (run, b.const(float(node.attr("min_steps"))), b.const(float(node.attr("max_steps")))), FLOAT)
+    steps = _adaptive_steps(b, node, shift, ddx, ddy)
     offset = b.op("parallax_march", (uv, shift, steps, ddx, ddy), VEC2, tex=node.attr("tex"),
                   mode="pom" if mode == "pom" else "steep", max_steps=node.attr("max_steps"),
                   wrap=node.attr("wrap"), filter=node.attr("filter"), mip=node.attr("mip"))
@@ -445,3 +457,137 @@ the search is a loop of constant bound that ends at the first hit; the interpret
 each step only on the pixels still searching. Self-shadowing is `parallax_shadow`. A constant
 `scale` of NaN or infinity, a colour image or a step count out of range is a diagnostic.""",
           build=_parallax, family=F, check_attrs=_check_steps)
+
+
+# ---------------------------------------------------------------- parallax self-shadowing
+# Toward the first light (docs/relief.md, "Self-shadowing"): from the point the view ray found,
+# at uv and height h0 = h(uv), the ray toward the tangent-space light direction L (L.z > 0) rises
+# through the height field, over uv + run·t at height z = h0 + (1 − h0)·t, t ∈ [0, 1] (the polygon
+# at t = 1), with run = lshift·(1 − h0) and lshift = scale·L.xy/max(L.z, 1/64) (uv per unit height).
+SHADOW = "parallax self-shadowing"
+SHADOW_LOOP = "parallax shadow loop"
+
+
+def _shadow_march(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    """The occlusion along the light's ray, step by step: s_j at t_j = j/n, j = 1 … n − 1, their
+    running maximum, assembled from the last step back as ``_march`` does, with step j + 1
+    needed only where the maximum is below 1 and steps remain (``only``)."""
+    uv, run, h0, steps, penumbra, ddx, ddy = args
+    limit = node.attr("max_steps")
+    hard = node.attr("mode") == "hard"
+    zero, one = b.const(0.0), b.const(1.0)
+    n = b.op("clamp", (steps, one, b.const(float(limit))), FLOAT)
+    step = b.div(one, n)
+    rise = b.sub(one, h0)
+    acc = zero
+    found: list[tuple[int, int]] = [(_cmp(b, "ge", one, n), zero)]  # n = 1: no step at all
+    for j in range(1, limit):
+        k = b.const(float(j))
+        t = b.mul(k, step)
+        h = _sample_height(b, node, b.add(uv, b.mul(run, t)), ddx, ddy)
+        z = b.add(h0, b.mul(rise, t))  # the ray's height
+        if hard:
+            s = _select(b, _cmp(b, "gt", h, z), one, zero)
+        else:  # the height above the ray, fading with the distance from the point (Tatarchuk)
+            s = b.op("clamp", (b.div(b.mul(b.sub(h, z), b.sub(one, t)), penumbra), zero, one), FLOAT)
+        acc = b.op("max", (acc, s), FLOAT)
+        done = b.op("or", (_cmp(b, "ge", acc, one), _cmp(b, "ge", b.add(k, one), n)), BOOL)
+        found.append((done, acc))
+    result = found[-1][1]  # the last step ends every march (j + 1 = max_steps ≥ n)
+    for done, value in reversed(found[:-1]):
+        result = _select(b, done, value, b.op("only", (result, _select(b, done, zero, one)), FLOAT))
+    return result
+
+
+def _shadow_march_glsl(g, node, args):
+    """The native lowering: one loop of constant bound (``glsl/relief.glsl``) that ends once the
+    occlusion reaches 1 or the steps run out, the expansion's operations in its order."""
+    ref = node.attr("tex")
+    tex = ref.texture
+    fn = g.helper("parallax_shadow_march", user="parallax_shadow_march")
+    channels = tex.channels
+    border = (0.0, 0.0, 0.0, 0.0)[:channels] + (0.0, 0.0, 0.0, 1.0)[channels:]
+    lit = texglsl.literals(textures.Sampler(node.attr("filter"), node.attr("mip"), node.attr("wrap"), 1, border), "2d")
+    return (f"{fn}({g.texture_name(ref.name)}, {tex.level_count}, {args['uv']}, {args['ddx']}, {args['ddy']}, "
+            f"{lit['wrap']}, {lit['filter']}, {lit['mip']}, {lit['border']}, {args['run']}, {args['height']}, "
+            f"{args['steps']}, {args['penumbra']}, {node.attr('max_steps')}, "
+            f"{'true' if node.attr('mode') == 'hard' else 'false'})")
+
+
+composite("parallax_shadow_march",
+          "parallax_shadow_march(tex: texture, uv: vec2, run: vec2, height: float, steps: float = 16.0, "
+          "penumbra: float = 0.25, ddx: vec2 = 0, ddy: vec2 = 0, mode: enum(soft|hard) = soft, "
+          f"max_steps: const int = 32, {_SAMPLING}) -> float",
+          """The march of `parallax_shadow` along a run of your own: the occlusion (0 lit, 1 in shadow) of the point at `uv` and `height` by the height map `tex`, toward the light whose ray rises over `uv + run·t`.
+
+At t_j = j/n, j = 1 … n − 1 (n = `steps` clamped to [1, `max_steps`]), the ray is at height
+`z_j = height + (1 − height)·t_j` over `uv + run·t_j`, where the map's height is
+`h_j = clamp(tex(uv + run·t_j).r, 0, 1)`. `mode: hard` gives 1 if any h_j > z_j, else 0;
+`mode: soft` (the default; Tatarchuk 2006) the largest `clamp((h_j − z_j)·(1 − t_j)/penumbra, 0, 1)`.
+Every lookup is filtered explicitly at the footprint `ddx`, `ddy` (by default that of `uv`). The
+GLSL loop (constant bound 128) ends once the occlusion is 1 or the steps run out; the interpreter
+evaluates each step only on the pixels still marching (docs/relief.md).""",
+          build=_shadow_march, glsl=_shadow_march_glsl, family=F, accuracy="arith",
+          check_attrs=_steps_check("parallax_shadow_march"), effect=None)
+
+
+def _check_penumbra(b: NodeBuilder, node: Node, penumbra: int) -> None:
+    """A constant penumbra of a soft shadow must be finite and above 0 (it divides the occlusion)."""
+    _check_finite(b, node, penumbra, "penumbra")
+    value = _constant(b, penumbra)
+    if node.attr("mode") == "soft" and value is not None and value[0] <= 0.0:
+        span = b.graph.nodes[penumbra].span or node.span
+        raise CompileError(Diagnostic(f"the penumbra of '{node.op}' is {value[0]:g}; a soft shadow's is above 0",
+                                      span, hint="give a penumbra above 0 (0.25 is the default), or mode: hard"))
+
+
+def _parallax_shadow(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
+    uv, scale, light, penumbra, ddx, ddy = args
+    _check_finite(b, node, scale, "scale")
+    _check_penumbra(b, node, penumbra)
+    zero, one = b.const(0.0), b.const(1.0)
+    if _constant(b, scale) == (0.0,):
+        return one  # no depth: nothing casts a shadow (no lookup, no loop, no frame)
+    lt = _tangent_view(b, light, "to_light")
+    lz = b.swizzle(lt, 2)
+    above = _cmp(b, "gt", lz, zero)  # a light at or below the surface's plane: fully shadowed
+    lshift = b.mul(b.swizzle(lt, 0, 1), b.div(scale, b.op("max", (lz, b.const(VIEW_Z_MIN)), FLOAT)))
+    h0 = _sample_height(b, node, uv, ddx, ddy)
+    run = b.mul(lshift, b.sub(one, h0))
+    # Nothing to march where the light is below, or the run is empty (the point at the polygon, a
+    # light straight above): one step, which the march takes as none.
+    marching = b.op("and", (above, _cmp(b, "gt", b.op("length", (run,), FLOAT), zero)), BOOL)
+    steps = _select(b, marching, _adaptive_steps(b, node, run, ddx, ddy), one)
+    occlusion = b.op("parallax_shadow_march", (uv, run, h0, steps, penumbra, ddx, ddy), FLOAT,
+                     tex=node.attr("tex"), mode=node.attr("mode"), max_steps=node.attr("max_steps"),
+                     wrap=node.attr("wrap"), filter=node.attr("filter"), mip=node.attr("mip"))
+    occlusion = _marked(b, node, occlusion, f"{SHADOW_LOOP} of '{node.op}'")
+    factor = _select(b, above, b.sub(one, occlusion), zero)
+    return _marked(b, node, factor, f"{SHADOW} ({node.attr('mode')}) '{node.op}'")
+
+
+composite("parallax_shadow",
+          "parallax_shadow(tex: texture, uv: vec2, scale: float = 0.05, light: vec3 = (0, 0, 0), "
+          "mode: enum(soft|hard) = soft, penumbra: float = 0.25, min_steps: const int = 4, max_steps: const int = 32, "
+          f"ddx: vec2 = 0, ddy: vec2 = 0, {_SAMPLING}) -> float",
+          """The self-shadowing of a parallax-mapped surface toward the first light: 1 lit, 0 in shadow, for a material's `shadow` channel.
+
+`uv` is the point `parallax` found (its result, read at height h0 = h(uv) of the height map
+`tex`, a 2d data texture as for `parallax`, with the same `scale`). With L the unit direction
+toward the light in the tangent frame (the scene's first light, `to_light`, by default; `light:`
+gives one, for a 2D bake, whose default light is straight above and casts no shadow), the ray
+from the point toward the light rises over `uv + run·t` at height `h0 + (1 − h0)·t`, t from 0 to
+1 (the polygon), with `run = scale·L.xy/max(L.z, 1/64)·(1 − h0)`, and is tested at n steps,
+`n = clamp(ceil(|run| / max(texel, footprint)), min_steps, max_steps)`:
+
+- `mode: soft` (the default; Tatarchuk 2006): `1 − clamp(max_j (h_j − z_j)·(1 − t_j)/penumbra, 0, 1)`,
+  the height of the highest blocker over the ray (in units of `scale`), fading with its distance;
+  a blocker `penumbra` above the ray at the point shadows it fully;
+- `mode: hard`: 0 where any h_j is above the ray, else 1.
+
+A light at or below the surface (L.z ≤ 0) gives 0 with no march, and so does no light; a light
+straight above or a point at the polygon give 1 with no march, an all-zero or all-one map 1. In
+GLSL the march is a loop of constant bound that ends once the point is fully shadowed; the
+interpreter evaluates each step only on the pixels still marching. A constant `scale` or `penumbra` of NaN or infinity, a soft `penumbra` ≤ 0, a
+colour image or a step count out of range is a diagnostic.""",
+          build=_parallax_shadow, family=F, check_attrs=_steps_check("parallax_shadow"))

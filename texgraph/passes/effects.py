@@ -13,8 +13,9 @@ from ..ops.registry import get
 # Effect markers whose nodes read the derivative seeds (the scene's frame, relief's bump).
 DERIVATIVE_EFFECTS = ("tangent frame", "bump mapping 'bump'")
 # Ops that read a texture through the explicit filter besides 'sample' (their texture attribute,
-# and their footprint's arguments): parallax's height lookups, all in one loop node.
-TEXTURE_READERS = {"sample": ("tex", 1), "parallax_march": ("tex", 3)}
+# and their footprint's arguments): parallax's and its shadow's height lookups, each march in one
+# loop node.
+TEXTURE_READERS = {"sample": ("tex", 1), "parallax_march": ("tex", 3), "parallax_shadow_march": ("tex", 5)}
 
 
 def _texture(n: Node) -> str | None:

@@ -310,6 +310,8 @@ class _Assembler:
             v = b.matvec(view3, self.surface("world_normal"))
         elif name == "view":
             v = b.neg(self.dir)
+        elif name == "to_light":
+            v = self._to_light(self.scene.lights[0])[0] if self.scene.lights else b.c(0.0, VEC3)
         elif name in ("tangent", "bitangent"):
             self._tangent_frame()
             v = self.memo[name]
@@ -462,13 +464,8 @@ class _Assembler:
                 continue  # a black light or one of intensity 0 adds nothing
             b.span = light.span
             radiance = b.c(np.asarray(light.color) * light.intensity, COLOR)
-            if light.kind == "directional":
-                v = -np.asarray(light.vector, dtype=np.float64)
-                to_light = b.c(v / np.linalg.norm(v), VEC3)
-            else:
-                lv = b.sub(b.c(light.vector, VEC3), self.surface("world_position"))
-                d2 = b.dot(lv, lv)
-                to_light = b.div(lv, b.fn("sqrt", d2))
+            to_light, d2 = self._to_light(light)
+            if d2 is not None:
                 radiance = b.div(radiance, d2)
             n_dot_l = b.fn("max", b.dot(n, to_light), b.c(0.0))
             diffuse = b.mul(diffuse_w, b.c(1 / math.pi))
@@ -490,7 +487,11 @@ class _Assembler:
                 brdf = b.add(diffuse, spec)
             else:
                 brdf = diffuse
-            total = b.add(total, b.effect(b.mul(b.mul(brdf, radiance), n_dot_l), f"{light.kind} light {light.name}"))
+            direct = b.mul(b.mul(brdf, radiance), n_dot_l)
+            if light is scene.lights[0] and not self._is_everywhere("shadow", 1.0):
+                # the materials' shadow toward the first light (parallax_shadow), where one is set
+                direct = b.mul(direct, b.effect(self.per_object("shadow"), f"shadow channel for light {light.name}"))
+            total = b.add(total, b.effect(direct, f"{light.kind} light {light.name}"))
         env = scene.environment
         b.span = env.span if env else None
         ambient = self._ambient()
@@ -506,6 +507,17 @@ class _Assembler:
         b.span = None
         surface = b.fn("mix", background, total, b.op("splat", (b.fn("clamp", opacity, b.c(0.0), b.c(1.0)),), COLOR))
         return b.select(self.hit, surface, background)
+
+    def _to_light(self, light) -> tuple[int, int | None]:
+        """The unit vector from the hit toward ``light``, and for a point light the squared
+        distance to it (None for a directional light, whose direction is a constant)."""
+        b = self.b
+        if light.kind == "directional":
+            v = -np.asarray(light.vector, dtype=np.float64)
+            return b.c(v / np.linalg.norm(v), VEC3), None
+        lv = b.sub(b.c(light.vector, VEC3), self.surface("world_position"))
+        d2 = b.dot(lv, lv)
+        return b.div(lv, b.fn("sqrt", d2)), d2
 
     def _shading_normal(self, o: SceneObject, ng: int, behind: int, facing: int) -> int:
         """Object ``o``'s shading normal: ``facing`` (the geometric normal turned toward the eye),

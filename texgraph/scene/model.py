@@ -18,7 +18,8 @@ from .camera import Camera
 
 # Material channels: type and default.  Roughness is perceptual (α = roughness², docs/scenes.md);
 # `normal` is a unit vector in the material's `normal_space`: by default tangent space (+z: the
-# surface's own normal), or object or world space (docs/relief.md).
+# surface's own normal), or object or world space (docs/relief.md); `shadow` scales the first
+# light's direct light (1 lit, 0 shadowed: `parallax_shadow`, docs/relief.md).
 CHANNELS: dict[str, tuple[Type, tuple[float, ...]]] = {
     "albedo": (COLOR, (0.8, 0.8, 0.8)),
     "metallic": (FLOAT, (0.0,)),
@@ -27,6 +28,7 @@ CHANNELS: dict[str, tuple[Type, tuple[float, ...]]] = {
     "normal": (VEC3, (0.0, 0.0, 1.0)),
     "emission": (COLOR, (0.0, 0.0, 0.0)),
     "opacity": (FLOAT, (1.0,)),
+    "shadow": (FLOAT, (1.0,)),
 }
 
 # The spaces a material's `normal` channel may be given in (`surface(normal_space: ...)`).
