@@ -25,8 +25,12 @@ DOCS = sorted(CORPUS.glob("*.mtlx"))
 # weight precision); both convert colour after filtering.
 APPROXIMATED = {"image_minified": 0.005, "tiledimage": 0.01}
 # Bit for bit: MaterialX's noise and the nodes built on it are the same float32 operations.
-EXACT = {"noise2d", "noise3d", "noise3d_vector3", "noise2d_vector2", "fractal3d", "fractal3d_vector3",
+EXACT = {"noise2d", "noise3d", "noise3d_vector3", "noise2d_vector2", "fractal2d", "fractal3d", "fractal3d_vector3",
          "cellnoise2d", "cellnoise3d"}
+# MaterialX's worley noise is the same float32 operations too, but a GL compiler may fuse a multiply
+# and an add where numpy rounds twice (llvmpipe does, in the squared distance's dot product and the
+# jitter's scale): within 4 ulps of max(1, |value|), measured 2 (docs/materialx.md).
+FUSED = {"worleynoise2d": 4 * 2.0**-23, "worleynoise3d": 4 * 2.0**-23}
 
 
 def test_the_corpus_covers_the_node_list():
@@ -34,14 +38,16 @@ def test_the_corpus_covers_the_node_list():
     text = "".join(p.read_text() for p in DOCS)
     for node in ("add", "subtract", "multiply", "divide", "modulo", "power", "clamp", "mix", "smoothstep", "remap",
                  "dotproduct", "normalize", "image", "tiledimage", "texcoord", "position", "normal", "place2d",
-                 "checkerboard", "ramplr", "ramptb", "noise2d", "noise3d", "fractal3d", "cellnoise2d", "cellnoise3d",
+                 "checkerboard", "ramplr", "ramptb", "noise2d", "noise3d", "fractal2d", "fractal3d", "cellnoise2d",
+                 "cellnoise3d", "worleynoise2d", "worleynoise3d",
                  "standard_surface", "UsdPreviewSurface"):
         assert f"<{node} " in text, node
 
 
 @pytest.mark.parametrize("path", DOCS, ids=lambda p: p.stem)
 def test_import_compiles_and_matches_materialx_glsl(path, gl_context):
-    report = check.check_file(str(path), 64, 64, tolerance=APPROXIMATED.get(path.stem, check.TOLERANCE))
+    bound = APPROXIMATED.get(path.stem, FUSED.get(path.stem, check.TOLERANCE))
+    report = check.check_file(str(path), 64, 64, tolerance=bound)
     assert report["outputs"]
     for name, r in report["outputs"].items():
         assert r["pass"], (name, r)
@@ -111,7 +117,7 @@ def test_a_constant_octave_bound_to_the_interface_is_a_warning():
 
 
 @pytest.mark.parametrize("doc, words, line", [
-    ("worleynoise", "'cells' (worleynoise2d, type float)", 5),
+    ("time", "'clock' (time, type float)", 5),
     ("udim", "'tiles' (image, type color3)", 4),
 ])
 def test_an_untranslatable_node_is_named_with_its_type_and_line(doc, words, line):
@@ -208,3 +214,23 @@ def test_export_writes_the_textures_colour_space_and_name(tmp_path):
     xml = export.export_file(src, tmp_path)
     assert '<image name="bricks" type="color3">' in xml
     assert 'colorspace="srgb_texture"' in xml
+
+
+@pytest.mark.parametrize("doc", ["fractal2d", "worleynoise2d", "worleynoise3d"])
+def test_the_new_noises_pass_texgraphs_own_crosscheck(doc, gl_context):
+    from texgraph.crosscheck import crosscheck
+    tg, _ = translate.import_document(CORPUS / f"{doc}.mtlx")
+    report = crosscheck(compile_text(tg, str(CORPUS / f"{doc}.tg")).graph, 48, 40)
+    assert report.passed, [(o.name, o.max_abs, o.tolerance) for o in report.outputs if not o.passed]
+
+
+def test_worley_by_hand_with_the_points_at_the_cell_centres():
+    # jitter 0 puts every feature point at its cell's centre: at (0.25, 0.5) the nearest is (0.5, 0.5),
+    # then (-0.5, 0.5), then (0.5, 1.5) or (0.5, -0.5) at sqrt(0.25² + 1).
+    from texgraph.ops import mtlx_noise
+    p = np.array([[0.25, 0.5], [3.5, 7.5]], np.float32)
+    d = mtlx_noise.worley(p, np.float32(0.0), 3, False)
+    assert d[0].tolist() == [0.25, 0.75, np.float32(np.sqrt(np.float32(1.0625)))]
+    assert d[1, 0] == 0.0
+    solid = mtlx_noise.worley(p, np.float32(0.0), 1, True)
+    assert solid.tolist() == mtlx_noise.cell2(p).tolist()  # the nearest point is in the point's own cell

@@ -156,3 +156,81 @@ float tg_mx_cellnoise3d(vec3 p) {
     uvec3 c = tg_mx_cell(floor(p));
     return tg_mx_bits_to_01(tg_mx_hash3(c.x, c.y, c.z));
 }
+//! helper mx_worley needs mx_hash
+// MaterialX's mx_worley_noise (metric 0, Euclidean): one feature point per cell at
+// cell + (mx_cell_noise_vec3(cell) - 0.5) * jitter + 0.5, the 3^n cells around p searched in its
+// loop order with its strict <, keeping the three smallest squared distances and the nearest
+// point's offset; the cells' lattice by MaterialX's int addition and int(floor()).
+void tg_mx_bjmix(inout uint a, inout uint b, inout uint c) {
+    a -= c; a ^= tg_mx_rotl(c, 4); c += b;
+    b -= a; b ^= tg_mx_rotl(a, 6); a += c;
+    c -= b; c ^= tg_mx_rotl(b, 8); b += a;
+    a -= c; a ^= tg_mx_rotl(c, 16); c += b;
+    b -= a; b ^= tg_mx_rotl(a, 19); a += c;
+    c -= b; c ^= tg_mx_rotl(b, 4); b += a;
+}
+vec3 tg_mx_cellvec2(uvec3 c) {
+    return vec3(tg_mx_bits_to_01(tg_mx_hash3(c.x, c.y, 0u)), tg_mx_bits_to_01(tg_mx_hash3(c.x, c.y, 1u)),
+                tg_mx_bits_to_01(tg_mx_hash3(c.x, c.y, 2u)));
+}
+vec3 tg_mx_cellvec3(uvec3 c) {
+    uint s = 0xdeadbeefu + 29u;
+    uint a = s + c.x, b = s + c.y, d = s + c.z;
+    tg_mx_bjmix(a, b, d);
+    return vec3(tg_mx_bits_to_01(tg_mx_bjfinal(a, b, d)), tg_mx_bits_to_01(tg_mx_bjfinal(a + 1u, b, d)),
+                tg_mx_bits_to_01(tg_mx_bjfinal(a + 2u, b, d)));
+}
+void tg_mx_worley_keep(float dist, vec3 diff, inout vec3 best, inout vec3 nearest) {
+    if (dist < best.x) { best.z = best.y; best.y = best.x; best.x = dist; nearest = diff; }
+    else if (dist < best.y) { best.z = best.y; best.y = dist; }
+    else if (dist < best.z) { best.z = dist; }
+}
+// the distances to the nearest n feature points, or (style 1) the cell noise of the nearest one's cell
+vec3 tg_mx_worley_result(vec3 best, vec3 at, int style, int n, int dim) {
+    if (style == 0) return sqrt(best);
+    uvec3 c = tg_mx_cell(floor(at));
+    if (n == 1) return vec3(tg_mx_bits_to_01(dim == 2 ? tg_mx_hash2(c.x, c.y) : tg_mx_hash3(c.x, c.y, c.z)));
+    return dim == 2 ? tg_mx_cellvec2(c) : tg_mx_cellvec3(c);
+}
+//! helper mx_worley2d needs mx_worley
+vec3 tg_mx_worley2d(vec2 p, float jitter, int style, int n) {
+    vec2 i = floor(p);
+    vec2 f = p - i;
+    uvec3 c = tg_mx_cell(vec3(i, 0.0));
+    vec3 best = vec3(1e6);
+    vec3 nearest = vec3(0.0);
+    for (int x = -1; x <= 1; ++x) {
+        for (int y = -1; y <= 1; ++y) {
+            vec2 q = vec2(ivec2(c.xy + uvec2(ivec2(x, y))));
+            vec2 off = tg_mx_cellvec2(tg_mx_cell(vec3(floor(q), 0.0))).xy;
+            off -= 0.5;
+            off *= jitter;
+            off += 0.5;
+            vec2 diff = (vec2(float(x), float(y)) + off) - f;
+            tg_mx_worley_keep(dot(diff, diff), vec3(diff, 0.0), best, nearest);
+        }
+    }
+    return tg_mx_worley_result(best, vec3(nearest.xy + p, 0.0), style, n, 2);
+}
+//! helper mx_worley3d needs mx_worley
+vec3 tg_mx_worley3d(vec3 p, float jitter, int style, int n) {
+    vec3 i = floor(p);
+    vec3 f = p - i;
+    uvec3 c = tg_mx_cell(i);
+    vec3 best = vec3(1e6);
+    vec3 nearest = vec3(0.0);
+    for (int x = -1; x <= 1; ++x) {
+        for (int y = -1; y <= 1; ++y) {
+            for (int z = -1; z <= 1; ++z) {
+                vec3 q = vec3(ivec3(c + uvec3(ivec3(x, y, z))));
+                vec3 off = tg_mx_cellvec3(tg_mx_cell(floor(q)));
+                off -= 0.5;
+                off *= jitter;
+                off += 0.5;
+                vec3 diff = (vec3(float(x), float(y), float(z)) + off) - f;
+                tg_mx_worley_keep(dot(diff, diff), diff, best, nearest);
+            }
+        }
+    }
+    return tg_mx_worley_result(best, nearest + p, style, n, 3);
+}

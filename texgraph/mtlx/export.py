@@ -36,6 +36,9 @@ NODES = {
 }
 NOISES = {"mx_noise2d": ("noise2d", "texcoord", "float"), "mx_noise3d": ("noise3d", "position", "float"),
           "mx_noise2d_vec3": ("noise2d", "texcoord", "vector3"), "mx_noise3d_vec3": ("noise3d", "position", "vector3")}
+# texgraph's worley ops → (MaterialX node, its coordinate input, its type)
+WORLEY = {f"mx_worley{d}d{suffix}": (f"worleynoise{d}d", "texcoord" if d == 2 else "position", mtype)
+          for d in (2, 3) for suffix, mtype in (("", "float"), ("_vec2", "vector2"), ("_vec3", "vector3"))}
 INPUTS = {"uv": ("texcoord", {}), "position": ("position", {"space": "object"}),
           "world_position": ("position", {"space": "world"}), "normal": ("normal", {"space": "object"}),
           "world_normal": ("normal", {"space": "world"}), "tangent": ("tangent", {"space": "world"}),
@@ -158,6 +161,13 @@ class Exporter:
             else:
                 n.setInputValue("amplitude", self.mx.Vector3(1.0, 1.0, 1.0))
             n.setInputValue("pivot", 0.0)
+            return ("node", n.getName())
+        if node.op in WORLEY:
+            category, coord, vtype = WORLEY[node.op]
+            n = self.new(category, vtype)
+            self.connect(n, coord, node.args[0])
+            self.connect(n, "jitter", node.args[1])
+            n.setInputValue("style", 1 if node.attr("style") == "solid" else 0)
             return ("node", n.getName())
         if node.op == "swizzle" and self.graph.nodes[node.args[0]].op == "sample":
             return self.sample_swizzle(node, mtype)

@@ -488,18 +488,44 @@ def _scaled(call: str, amplitude: str, pivot: str = "0.0") -> str:
     return expr if pivot in zeros else f"{expr} + {pivot}"
 
 
-def _fractal3d(t: Translator, node, scope: Scope) -> str:
-    p = t.input_value(node, "position", scope)
-    octaves = _const_int(t, node, "octaves", scope)
-    if not 1 <= octaves <= 16:
-        raise Untranslatable(f"octaves is {octaves}; texgraph takes 1 to 16")
-    lac, dim = t.input_value(node, "lacunarity", scope), t.input_value(node, "diminish", scope)
-    amplitude = t.input_value(node, "amplitude", scope)
-    mtype = node.getType()
-    fn = {"float": "mx_fractal3d", "vector3": "mx_fractal3d_vec3", "color3": "mx_fractal3d_vec3"}.get(mtype)
-    if fn is None:
-        raise Untranslatable(f"fractal3d of type {mtype} is not translated (float and vector3 are)")
-    return _scaled(f"{fn}({p}, octaves: {octaves}, lacunarity: {lac}, diminish: {dim})", amplitude)
+def _fractal(dim: int) -> Rule:
+    """fractal2d / fractal3d of every type: MaterialX's vector2 is the float fractal at p and at
+    p + (19, 193[, 17]), its vector4 the colour fractal and that second float."""
+    coord = "texcoord" if dim == 2 else "position"
+    shift = "(19.0, 193.0)" if dim == 2 else "(19.0, 193.0, 17.0)"
+
+    def rule(t: Translator, node, scope: Scope) -> str:
+        p = t.input_value(node, coord, scope)
+        octaves = _const_int(t, node, "octaves", scope)
+        if not 1 <= octaves <= 16:
+            raise Untranslatable(f"octaves is {octaves}; texgraph takes 1 to 16")
+        lac, dim_ = t.input_value(node, "lacunarity", scope), t.input_value(node, "diminish", scope)
+        knobs = f"octaves: {octaves}, lacunarity: {lac}, diminish: {dim_}"
+        one, three = f"mx_fractal{dim}d({{}}, {knobs})", f"mx_fractal{dim}d_vec3({{}}, {knobs})"
+        second = one.format(f"({p}) + {shift}")
+        call = {"float": one.format(p), "vector3": three.format(p), "color3": f"color({three.format(p)})",
+                "vector2": f"vec2({one.format(p)}, {second})", "vector4": f"vec4({three.format(p)}, {second})",
+                "color4": f"rgba({three.format(p)}, {second})"}.get(node.getType())
+        if call is None:
+            raise Untranslatable(f"fractal{dim}d of type {node.getType()} is not translated")
+        return _scaled(call, t.input_value(node, "amplitude", scope))
+    return rule
+
+
+def _worley(dim: int) -> Rule:
+    """worleynoise2d / worleynoise3d: MaterialX's Euclidean worley noise, its style a constant."""
+    coord = "texcoord" if dim == 2 else "position"
+
+    def rule(t: Translator, node, scope: Scope) -> str:
+        p, jitter = t.input_value(node, coord, scope), t.input_value(node, "jitter", scope)
+        style = _const_int(t, node, "style", scope)
+        if style not in (0, 1):
+            raise Untranslatable(f"style is {style}; MaterialX's styles are 0 (distance) and 1 (solid)")
+        fn = {"float": "", "vector2": "_vec2", "vector3": "_vec3"}.get(node.getType())
+        if fn is None:
+            raise Untranslatable(f"worleynoise{dim}d of type {node.getType()} is not translated")
+        return f"mx_worley{dim}d{fn}({p}, jitter: {jitter}, style: {('distance', 'solid')[style]})"
+    return rule
 
 
 def _space(kind: str) -> Rule:
@@ -673,13 +699,21 @@ def _combine(t: Translator, node, scope: Scope) -> str:
     """combineN: its runs of ``extract``s of one node become swizzles of that node (texgraph's
     ``v.xyz``, which export-mtlx writes as extract and combine), so a round trip keeps the IR."""
     n = {"combine2": 2, "combine3": 3, "combine4": 4}[node.getCategory()]
+    colour = node.getType() in ("color3", "color4")
     parts: list[str] = []
     run: list[tuple[str, int]] = []
 
     def close() -> None:
         if run:
-            v = t.node_value(scope.graph.getNode(run[0][0]), scope)
-            parts.append(f"({v}).{''.join('xyzw'[i] for _, i in run)}")
+            src = scope.graph.getNode(run[0][0])
+            v = t.node_value(src, scope)
+            whole = [i for _, i in run] == list(range(WIDTH.get(src.getType(), 0)))
+            if whole and (len(run) < n or src.getType() == node.getType()):
+                parts.append(v)  # every component in order: the node itself (a vector's part of a wider one)
+            else:
+                # colour letters when the run is the whole colour: the swizzle is then of its type
+                letters = "rgba" if colour and len(run) == n else "xyzw"
+                parts.append(f"({v}).{''.join(letters[i] for _, i in run)}")
             run.clear()
     for i in range(1, n + 1):
         got = _extracted(t, node, f"in{i}", scope)
@@ -692,6 +726,8 @@ def _combine(t: Translator, node, scope: Scope) -> str:
         else:
             parts.append(t.input_value(node, f"in{i}", scope))
     close()
+    if len(parts) == 1 and n > 1 and _extracted(t, node, "in1", scope) is not None:
+        return parts[0]  # one swizzle of one node, already of the combine's type
     ctor = {"color3": "color", "color4": "rgba"}.get(node.getType(), f"vec{WIDTH.get(node.getType(), n)}")
     return f"{ctor}({', '.join(parts)})"
 
@@ -752,7 +788,8 @@ LEAVES: dict[str, Rule] = {
     "rotate2d": _rotate2d,
     "ramplr": _inputs("valuel", "valuer", "texcoord")(lambda l, r, uv: f"mix({l}, {r}, clamp(({uv}).x, 0, 1))"),
     "ramptb": _inputs("valuet", "valueb", "texcoord")(lambda top, b, uv: f"mix({b}, {top}, clamp(({uv}).y, 0, 1))"),
-    "noise2d": _noise(2), "noise3d": _noise(3), "fractal3d": _fractal3d,
+    "noise2d": _noise(2), "noise3d": _noise(3), "fractal2d": _fractal(2), "fractal3d": _fractal(3),
+    "worleynoise2d": _worley(2), "worleynoise3d": _worley(3),
     "cellnoise2d": _call("mx_cellnoise2d", "texcoord"), "cellnoise3d": _call("mx_cellnoise3d", "position"),
     "image": _image,
     "combine2": _combine, "combine3": _combine, "combine4": _combine, "extract": _extract,

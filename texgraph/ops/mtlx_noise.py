@@ -16,8 +16,10 @@ interpreter's float32 reproduces MaterialX's generated shader bit for bit on a G
 ``int(floor(x))`` is undefined (|x| ≥ 2³¹), texgraph clamps the cell into the int range as its own
 lattice noises do, and takes the fraction as ``x − floor(x)``, which is MaterialX's
 ``x − float(int(floor(x)))`` wherever that is defined.  The GLSL lives in
-``glsl/mtlx_noise.glsl``; ``fractal3d`` is a composite of the 3D noise with MaterialX's loop
-order (amplitude and point multiplied after each octave).
+``glsl/mtlx_noise.glsl``; ``fractal2d`` and ``fractal3d`` are composites of the 2D and 3D noise
+with MaterialX's loop order (amplitude and point multiplied after each octave).  Worley noise
+(``worleynoise2d/3d``) is MaterialX's ``mx_worley_noise``: one feature point per cell, placed by
+its ``mx_cell_noise_vec3``, searched over the 3×3 (3×3×3) cells around the point in its loop order.
 """
 from __future__ import annotations
 
@@ -26,7 +28,7 @@ import numpy as np
 from ..ir import Node, NodeBuilder
 from . import precision as P
 from .noise import LATTICE_MAX, LATTICE_MIN, MAX_OCTAVES, check_octaves
-from .registry import PIECEWISE_CONSTANT, composite, not_differentiable, op
+from .registry import PIECEWISE_CONSTANT, DerivativeError, composite, not_differentiable, op
 
 F = "materialx noise"
 SEED = 0xDEADBEEF
@@ -243,6 +245,74 @@ def _bits_to_01(h: np.ndarray, dt) -> np.ndarray:
     return h.astype(dt) / dt(float(np.float32(0xFFFFFFFF)) if dt is np.float32 else 4294967295.0)
 
 
+def bjmix(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """lookup3's mix of three uint32s (MaterialX's ``mx_bjmix``)."""
+    with np.errstate(over="ignore"):
+        a = (a - c) ^ _rotl(c, 4); c = c + b
+        b = (b - a) ^ _rotl(a, 6); a = a + c
+        c = (c - b) ^ _rotl(b, 8); b = b + a
+        a = (a - c) ^ _rotl(c, 16); c = c + b
+        b = (b - a) ^ _rotl(a, 19); a = a + c
+        c = (c - b) ^ _rotl(b, 4); b = b + a
+    return a, b, c
+
+
+def cell_vec3(c: list[np.ndarray], dt) -> list[np.ndarray]:
+    """``mx_cell_noise_vec3`` of the cell with uint32 bits ``c`` (2 or 3 coordinates): three
+    values in [0, 1]; in 2D the hashes of (x, y, k), in 3D one mix then ``bjfinal(a + k, b, c)``."""
+    if len(c) == 2:
+        return [_bits_to_01(hash_int(c[0], c[1], np.broadcast_to(_U32(k), np.shape(c[0]))), dt) for k in range(3)]
+    seed = _U32((SEED + (4 << 2) + 13) & 0xFFFFFFFF)
+    with np.errstate(over="ignore"):
+        a, b, cc = bjmix(seed + c[0], seed + c[1], seed + c[2])
+        return [_bits_to_01(bjfinal(a + _U32(k), b, cc), dt) for k in range(3)]
+
+
+def _lattice(v: np.ndarray) -> np.ndarray:
+    """The uint32 bits of MaterialX's ``int(floor(v))``, clamped into int range."""
+    return np.clip(np.floor(v), LATTICE_MIN, LATTICE_MAX).astype(np.int32).view(np.uint32)
+
+
+def worley(p: np.ndarray, jitter, nearest: int, solid: bool) -> np.ndarray:
+    """MaterialX's ``mx_worley_noise`` (metric 0, Euclidean) of 2D or 3D points: the distances to
+    the ``nearest`` (1 to 3) closest feature points among the 3ⁿ cells around ``p`` (a point per
+    cell at ``cell + (cell_noise_vec3 − ½)·jitter + ½``), or with ``solid`` the cell noise of the
+    nearest one's cell.  MaterialX's loop order (x, then y, then z, from −1 to 1), its strict ``<``
+    and its float32 operations in its order: ``(..., nearest)``, or ``(...)`` for one."""
+    dt = p.dtype.type
+    dim = p.shape[-1]
+    cell, f = cells(p)
+    jitter = np.asarray(jitter, p.dtype)
+    half = dt(0.5)
+    best = [np.full(p.shape[:-1], dt(1e6), p.dtype) for _ in range(nearest)]
+    minpos = np.zeros(p.shape, p.dtype)
+    for offset in _OFFSETS[dim]:
+        with np.errstate(over="ignore"):  # MaterialX's int addition, wrapping
+            q = [_lattice((cell[..., k] + _U32(o & 0xFFFFFFFF)).view(np.int32).astype(dt))
+                 for k, o in enumerate(offset)]
+        off = cell_vec3(q, dt)
+        diff = np.stack([(dt(o) + ((off[k] - half) * jitter + half)) - f[..., k] for k, o in enumerate(offset)], -1)
+        dist = diff[..., 0] * diff[..., 0] + diff[..., 1] * diff[..., 1]
+        if dim == 3:
+            dist = dist + diff[..., 2] * diff[..., 2]
+        closer = [dist < b for b in best]
+        for k in range(nearest - 1, -1, -1):  # MaterialX's if / else-if cascade, from the far end
+            moved = np.logical_or.reduce(closer[:k]) if k else np.zeros_like(closer[0])
+            best[k] = np.where(moved, best[k - 1] if k else best[k], np.where(closer[k], dist, best[k]))
+        minpos = np.where(closer[0][..., None], diff, minpos)
+    if solid:
+        at = minpos + p
+        if nearest == 1:
+            return (cell2 if dim == 2 else cell3)(at)
+        return np.stack(cell_vec3([_lattice(at[..., k]) for k in range(dim)], dt)[:nearest], -1)
+    out = np.sqrt(np.stack(best, -1))
+    return out[..., 0] if nearest == 1 else out
+
+
+_OFFSETS = {2: [(x, y) for x in (-1, 0, 1) for y in (-1, 0, 1)],
+            3: [(x, y, z) for x in (-1, 0, 1) for y in (-1, 0, 1) for z in (-1, 0, 1)]}
+
+
 # ---------------------------------------------------------------- ops
 def _error(s: P.Site):
     return np.full(np.shape(s.out), ROUNDING * max(1.0, float(np.max(np.abs(s.out), initial=0.0)))), None
@@ -313,11 +383,75 @@ As `mx_cellnoise2d`, of the three coordinates of `⌊p⌋` (`mx_hash_int(x, y, z
    accuracy="exact", error=P.exact_result, derivative_doc=_DOC_CELL, derivative=PIECEWISE_CONSTANT)
 
 
+_WORLEY_D = ("MaterialX's worley distance has no derivative in texgraph (the nearest feature point it would "
+             "need is not an output); its solid style is piecewise constant")
+
+
+def _worley_derivative(d, node: Node, dargs: list[int | None]) -> None:
+    """Solid cells are piecewise constant (zero); the distance is refused with the reason."""
+    if node.attr("style") == "solid":
+        return None
+    raise DerivativeError(_WORLEY_D)
+
+
+_worley_derivative.reason = _WORLEY_D  # type: ignore[attr-defined]  # what a refusal says (docs, tests)
+
+
+def _worley_error(s: P.Site):
+    """Distances: MaterialX's operations in its order, as the noise (:data:`ROUNDING`).  Solid
+    cells: exact values, but a different cell (an unrelated value) where the two nearest feature
+    points are as near as rounding and the point's own deviation can reorder them, or where the
+    nearest one sits that close to a cell face: those pixels are flagged."""
+    if s.node.attr("style") == "distance":
+        return _error(s)
+    p, jitter = (np.asarray(a, np.float64) for a in s.args)
+    near = worley(p, jitter, 2, False)
+    delta = np.max(np.abs(np.asarray(s.deltas[0], np.float64)), axis=-1, initial=0.0) if np.ndim(s.deltas[0]) \
+        else np.abs(float(s.deltas[0]))
+    band = ROUNDING * np.maximum(1.0, near[..., 1] ** 2) + 4.0 * near[..., 1] * delta
+    tie = near[..., 1] ** 2 - near[..., 0] ** 2 <= band
+    return np.zeros(()), tie
+
+
+def _worley_doc(dim: int, nearest: int) -> str:
+    what = {1: "a float: the nearest", 2: "a vec2: the nearest two", 3: "a vec3: the nearest three"}[nearest]
+    return f"""MaterialX's `worleynoise{dim}d` ({what}; `mx_worley_noise_{'float' if nearest == 1 else f'vec{nearest}'}(vec{dim})`).
+
+Each unit cell around ⌊p⌋ (the {3 ** dim} of the {'3×3' if dim == 2 else '3×3×3'} block) holds one feature point at
+`cell + (mx_cell_noise_vec3(cell) − ½)·jitter + ½`; `style: distance` gives the Euclidean distances to
+the nearest feature points, in increasing order, `solid` the cell noise of the nearest one's cell
+(`mx_cell_noise_{'float' if nearest == 1 else 'vec3'}` there{'' if nearest != 2 else ', its first two'}). MaterialX's loop order, strict
+`<` and float32 operations in its order; a GL compiler that fuses a multiply and an add (llvmpipe
+does, in the squared distance) differs from the interpreter by an ulp or two (docs/materialx.md).
+A jitter above 1 lets a point leave its cell, and then the 3ⁿ search can miss a nearer one, as in
+MaterialX."""
+
+
+_DOC_WORLEY = ("`mx_worley2d`, `mx_worley3d` and their `_vec2`, `_vec3` forms",
+               "`style: solid`: 0; `style: distance`: not available (an error where one is needed)",
+               "solid: at cell faces and where two feature points tie, 0")
+
+for _dim in (2, 3):
+    for _nearest in (1, 2, 3):
+        _name = f"mx_worley{_dim}d" + ("" if _nearest == 1 else f"_vec{_nearest}")
+        _result = "float" if _nearest == 1 else f"vec{_nearest}"
+        _pick = {1: ".x", 2: ".xy", 3: ""}[_nearest]
+        op(_name, f"{_name}(p: vec{_dim}, jitter: float = 1.0, style: enum(distance|solid) = distance) -> {_result}",
+           _worley_doc(_dim, _nearest),
+           numpy=(lambda n: lambda ev, p, jitter, style: worley(p, jitter, n, style == "solid"))(_nearest),
+           glsl=(lambda d, n, pick: lambda g, node, args: (
+               f"tg_mx_worley{d}d({args['p']}, {args['jitter']}, {int(node.attr('style') == 'solid')}, {n}){pick}"))(
+               _dim, _nearest, _pick),
+           helpers=(f"mx_worley{_dim}d",), family=F, accuracy="noise", error=_worley_error,
+           derivative=_worley_derivative, derivative_doc=_DOC_WORLEY)
+
+
 def _fractal(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
     """MaterialX's loop: ``result += amplitude·noise(p); amplitude *= diminish; p *= lacunarity``
-    from amplitude 1, in that order."""
+    from amplitude 1, in that order (of the 2D or 3D noise, as the point is)."""
     p, lacunarity, diminish = args
-    basis = "mx_noise3d_vec3" if node.type.width == 3 else "mx_noise3d"
+    dim = b.type(p).width
+    basis = f"mx_noise{dim}d_vec3" if node.type.width == 3 else f"mx_noise{dim}d"
     total, amplitude = None, None
     for _ in range(node.attr("octaves")):
         n = b.op(basis, (p,), node.type)
@@ -328,17 +462,22 @@ def _fractal(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
     return total
 
 
-_FRACTAL_DOC = f"""MaterialX's `fractal3d`: `Σ_{{i<octaves}} diminishⁱ · mx_noise3d(lacunarityⁱ · p)`WHAT.
+_FRACTAL_DOC = f"""MaterialX's `fractalD`: `Σ_{{i<octaves}} diminishⁱ · mx_noiseD(lacunarityⁱ · p)`WHAT.
 
 MaterialX's loop, in its order: the sum starts at 0, each octave adds `amplitude · noise(p)`, then
 multiplies the amplitude by `diminish` and the point by `lacunarity`; so the float32 sum is
-MaterialX's bit for bit. `octaves` is 1 to {MAX_OCTAVES}. MaterialX's node multiplies the sum by its
+MaterialX's bit for bit where the GL keeps each product and sum (a compiler that fuses
+`sum + amplitude·noise` into one rounding, as llvmpipe does, agrees exactly only while the amplitudes
+are powers of two: `diminish` 0.5, the default). `octaves` is 1 to {MAX_OCTAVES}. MaterialX's node multiplies the sum by its
 `amplitude` input."""
 
-composite("mx_fractal3d", "mx_fractal3d(p: vec3, octaves: const int = 3, lacunarity: float = 2.0, "
-          "diminish: float = 0.5) -> float", _FRACTAL_DOC.replace("WHAT", ""), build=_fractal, family=F,
-          accuracy="noise", check_attrs=check_octaves)
-composite("mx_fractal3d_vec3", "mx_fractal3d_vec3(p: vec3, octaves: const int = 3, lacunarity: float = 2.0, "
-          "diminish: float = 0.5) -> vec3", _FRACTAL_DOC.replace("WHAT", ", of `mx_noise3d_vec3` (a colour)"),
-          build=_fractal, family=F, accuracy="noise", check_attrs=check_octaves)
+for _dim in (2, 3):
+    _doc = _FRACTAL_DOC.replace("fractalD", f"fractal{_dim}d").replace("noiseD", f"noise{_dim}d")
+    composite(f"mx_fractal{_dim}d", f"mx_fractal{_dim}d(p: vec{_dim}, octaves: const int = 3, lacunarity: float = 2.0, "
+              "diminish: float = 0.5) -> float", _doc.replace("WHAT", ""), build=_fractal, family=F,
+              accuracy="noise", check_attrs=check_octaves)
+    composite(f"mx_fractal{_dim}d_vec3", f"mx_fractal{_dim}d_vec3(p: vec{_dim}, octaves: const int = 3, "
+              "lacunarity: float = 2.0, diminish: float = 0.5) -> vec3",
+              _doc.replace("WHAT", f", of `mx_noise{_dim}d_vec3` (a colour)"),
+              build=_fractal, family=F, accuracy="noise", check_attrs=check_octaves)
 
