@@ -1,4 +1,6 @@
-"""Compile time against the size of the input: nodes, outputs, fn depth and ramp stops.
+"""Compile time against the size of the input: nodes, outputs, fn depth and ramp stops; with
+``--gl``, also graphs of 10,000 and 50,000 nodes (tests/test_large_graphs.py's chain, wide sum and
+deep nesting) compiled by texgraph, then linked and drawn by the GL driver.
 
 Each family of generated sources grows one dimension (a chain of N ``let``s, N outputs, a chain of
 N fns each calling the previous, a ramp of N stops); the whole compile (parse, resolve, passes,
@@ -64,5 +66,48 @@ def run() -> str:
         table(header, rows), ""])
 
 
+def run_gl(sizes=(10_000, 50_000)) -> str:
+    """texgraph's compile, the driver's link (``program()``) and the first 64x64 draw (where
+    llvmpipe generates its code) of the large graphs, each once, wall clock."""
+    import os
+    import sys
+    from pathlib import Path
+
+    import moderngl
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    from test_large_graphs import SHAPES, node_count
+
+    from texgraph.backends import glcontext
+
+    os.environ["MESA_SHADER_CACHE_DISABLE"] = "true"  # every link a real one (read when the context starts)
+    ctx = glcontext.context()
+    fbo = ctx.simple_framebuffer((64, 64))
+    fbo.use()
+    rows = []
+    for n in sizes:
+        for shape, make in SHAPES.items():
+            start = time.perf_counter()
+            graph = compile_text(make(n), f"{shape}.tg").graph
+            code = generate(graph, "glsl330", standalone=True).code
+            compiled = time.perf_counter() - start
+            start = time.perf_counter()
+            program = ctx.program(vertex_shader=glcontext.VERTEX, fragment_shader=code)
+            linked = time.perf_counter() - start
+            start = time.perf_counter()
+            ctx.vertex_array(program, []).render(moderngl.TRIANGLES, vertices=3)
+            ctx.finish()
+            drawn = time.perf_counter() - start
+            rows.append([shape, f"{node_count(graph):,}", f"{compiled:.1f}", f"{linked:.1f}", f"{drawn:.1f}"])
+    return "\n".join([
+        "## Large graphs on GL", "",
+        f"`benchmarks/scaling.py --gl` on {glcontext.renderer()}: seconds for texgraph's compile (source to "
+        "standalone GLSL), the driver's link and the first draw (llvmpipe generates its machine code "
+        "there).", "",
+        table(["graph", "nodes", "texgraph compile (s)", "link (s)", "first draw (s)"], rows), ""])
+
+
 if __name__ == "__main__":
-    emit(run())
+    import sys
+
+    emit(run() + ("\n" + run_gl() if "--gl" in sys.argv else ""))

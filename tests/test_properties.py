@@ -19,6 +19,7 @@ from hypothesis import strategies as st
 
 from texgraph import crosscheck
 from texgraph.backends import gl, interp
+from texgraph.backends import glsl as glsl_backend
 from texgraph.diagnostics import CompileError, render
 from texgraph.ops.registry import OpDef, public_ops
 from texgraph.pipeline import compile_text
@@ -236,6 +237,16 @@ def excused(graph, params) -> dict[str, np.ndarray]:
 @given(prog=programs(), params=param_values())
 def test_random_graphs_are_finite_and_agree(prog, params, gl_context):
     check_program(prog.text(), params)
+
+
+@PROFILE
+@given(prog=programs(), params=param_values())
+def test_random_graphs_agree_with_variables_reused(prog, params, gl_context):
+    """The GLSL of large functions reuses dead variables (glsl.REUSE_AFTER): every random graph
+    through that path too."""
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(glsl_backend, "REUSE_AFTER", 0)
+        check_program(prog.text(), params)
 
 
 @pytest.mark.parametrize("name", sorted(OPS))

@@ -61,6 +61,38 @@ class SamplerSlot:
     hardware: Sampler | None
 
 
+# Values written into the expressions that use them, never into a variable.
+_INLINE = ("const", "input", "param")
+# A function of more temporaries than this assigns each result to a variable of the same type
+# whose value is dead (so a graph of any size needs as many variables as are live at once) instead
+# of one new variable per node.  Mesa's GLSL compiler grafts every variable assigned and read once
+# into its reader, so a chain of them becomes one expression as deep as the chain: linking
+# took 0.4 / 2.6 / 14 s for chains of 1,250 / 2,500 / 5,000 steps on llvmpipe, and a 10,000-node
+# graph 45 s and more than the 8 MiB default stack (a crash).  Reassigned variables are not
+# grafted: 0.6 s for the 10,000 nodes.  Small functions keep one name per node, easier to read.
+REUSE_AFTER = 512
+
+
+def _depth_first(graph: Graph, root: int) -> list[int]:
+    """The nodes ``root`` reaches in depth-first post-order (arguments left to right, each node
+    after its arguments): a topological order in which a value is computed close to its use."""
+    order: list[int] = []
+    done: set[int] = set()
+    stack = [(root, 0)]
+    while stack:
+        nid, k = stack.pop()
+        args = graph.nodes[nid].args
+        while k < len(args) and args[k] in done:
+            k += 1
+        if k < len(args):
+            stack.append((nid, k + 1))
+            stack.append((args[k], 0))
+        elif nid not in done:
+            done.add(nid)
+            order.append(nid)
+    return order
+
+
 @dataclass
 class _FunctionBody:
     lines: list[str] = field(default_factory=list)
@@ -183,13 +215,28 @@ class Emitter:
         body = _FunctionBody()
         read = {g.nodes[i].attr("name") for i in live if g.nodes[i].op == "input"}
         inputs = [i for i in ALL_INPUTS if i in read]
-        for n in (g.nodes[i] for i in live):
+        nodes = [g.nodes[i] for i in live]
+        reuse = sum(n.op not in _INLINE for n in nodes) > REUSE_AFTER
+        if reuse:  # each value computed just before its first user needs it: few live at once
+            nodes = [g.nodes[i] for i in _depth_first(g, root)]
+        last_use = {a: pos for pos, n in enumerate(nodes) for a in n.args} if reuse else {}
+        free: dict[str, list[str]] = {}  # per GLSL type, variables whose values are dead
+        for pos, n in enumerate(nodes):
             e = self._expr(n, [body.exprs[a] for a in n.args])
-            if n.op in ("const", "input", "param"):
+            if n.op in _INLINE:
                 body.exprs[n.id] = e
+                continue
+            for a in dict.fromkeys(n.args):  # dead after this node: its variable may take the result
+                if last_use.get(a) == pos and g.nodes[a].op not in _INLINE:
+                    free.setdefault(g.nodes[a].type.glsl, []).append(body.exprs[a])
+            spare = free.get(n.type.glsl)
+            if spare:
+                var = spare.pop()
+                body.lines.append(f"    {var} = {e};")
             else:
-                body.lines.append(f"    {n.type.glsl} t{n.id} = {e};")
-                body.exprs[n.id] = f"t{n.id}"
+                var = f"t{n.id}"
+                body.lines.append(f"    {n.type.glsl} {var} = {e};")
+            body.exprs[n.id] = var
         params = ", ".join(f"{ALL_INPUTS[i][0].glsl} {self.input_name(i)}" for i in inputs)
         rtype = g.nodes[root].type.glsl
         text = f"{rtype} {function_name(output)}({params}) {{\n" + "\n".join(body.lines) + \
