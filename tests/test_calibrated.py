@@ -138,6 +138,16 @@ def test_no_false_alarm_on_any_example_with_the_calibrated_bound(calibrated, pat
     assert report.passed, [o.to_json() for o in report.outputs if not o.passed]
 
 
+def test_a_reassociated_product_exact_as_written_is_still_bounded(calibrated):
+    # Mesa computes (u·2π)·24 as u·(2π·24): where the product as written is an exact float32 the
+    # other is an ulp away (50 of these 512 pixels), and sin's slope carries that to 8·10⁻⁶.
+    graph = graph_of("output o: float = 0.5 + 0.5 * sin(uv.x * tau * 24)\n")
+    for precision in (SPEC, calibrated):
+        report = cc.crosscheck(graph, 512, 4, precision=precision)
+        assert report.passed, report.outputs[0].to_json()
+    assert report.outputs[0].max_abs > 1e-6  # the backends do differ there
+
+
 def _mutated_render(graph, w, h, old: str, new: str):
     saved = gl.generate
 

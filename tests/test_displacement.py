@@ -209,6 +209,44 @@ def test_example_cross_checks(gl):
     g = compile_file(ROOT / "examples" / "scene_displaced.tg").graph
     report = crosscheck(g, 40, 30)
     assert all(o.passed for o in report.outputs)
+    assert [v.name for v in report.vertices] == ["ring", "ball"] and report.passed
+    assert [v["name"] for v in report.to_json()["vertices"]] == ["ring", "ball"]
+
+
+VERTEX_SCENE = ("object s = sphere(radius: 0.7, material: m, translate: (0.3, 0.1, 0), rotate: (20, 30, 0), "
+                "displacement: {}, displacement_scale: 0.3, tessellation: 10)\n"
+                "object p = plane(size: (2, 2), material: m, translate: (0, -0.8, 0))\n")
+
+
+@pytest.mark.parametrize("height", ["0.5 + 0.5 * sin(uv.x * 40) * cos(uv.y * 17)", "fbm(position * 3, octaves: 3)",
+                                    "world_position.y * 2 + normal.x", "0.75"])
+def test_crosscheck_compares_the_displaced_vertex_positions(gl, height):
+    from texgraph.crosscheck import crosscheck, vertex_reports
+
+    g = scene(VERTEX_SCENE.format(height))
+    (v,) = vertex_reports(g, 24)
+    assert v.name == "s" and v.passed, v.to_json()
+    # the error model's bound of p + (s·h)·n: the height's own (sin's error on GL is the larger
+    # part) carried by s, and a few float32 ulp of |p| for the sum
+    assert 0 < v.tolerance < (1e-6 if height == "0.75" else 1e-3)
+    o = g.scene.objects[0]
+    count = len(displace.vertices(displace.tessellated(o, o.displacement, g.scene.camera, 24)[0], o.matrix).position)
+    assert v.ratio.shape == (count,)  # one entry per vertex
+    report = crosscheck(g, 32, 24)
+    assert report.passed and report.vertices[0].to_json() == v.to_json()
+
+
+@pytest.mark.parametrize("plant", ["(tg_scale * h * 1.0001) * tg_a_normal", "(tg_scale * h) * tg_a_normal + 1e-6"])
+def test_a_planted_error_in_the_gl_vertex_stage_fails_the_crosscheck(gl, plant, monkeypatch):
+    from texgraph.crosscheck import _text_report, crosscheck
+
+    monkeypatch.setattr(meshgl, "DISPLACE_MAIN", meshgl.DISPLACE_MAIN.replace("(tg_scale * h) * tg_a_normal", plant))
+    g = scene(VERTEX_SCENE.format("world_position.y * 2 + normal.x"))
+    report = crosscheck(g, 32, 24)
+    assert all(o.passed for o in report.outputs)  # both shade the CPU mesh pass's records
+    assert not report.vertices[0].passed and not report.passed
+    assert not report.to_json()["pass"] and not report.to_json()["vertices"][0]["pass"]
+    assert "  FAIL vertices of s: " in _text_report(report)
 
 
 # ------------------------------------------------------------------------------ economy

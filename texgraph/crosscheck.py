@@ -49,6 +49,7 @@ from .ops.registry import get
 from .params import overrides, parse_assignments
 from .passes.domains import schedule
 from .pipeline import compile_file
+from .scene import displace, heights, meshgl
 from .scene import render as scene_render
 from .types import VEC3, Type
 
@@ -450,10 +451,12 @@ class Report:
     width: int
     height: int
     bound: Precision = SPEC  # the per-op constants the tolerance was derived with
+    # Each displaced object's vertex positions (named by the object), compared per vertex.
+    vertices: list[OutputReport] = field(default_factory=list)
 
     @property
     def passed(self) -> bool:
-        return all(o.passed for o in self.outputs)
+        return all(o.passed for o in self.outputs) and all(v.passed for v in self.vertices)
 
     def bound_json(self) -> dict:
         """Which bound the tolerance is: ``spec`` or ``calibrated`` (with its profile and factor)."""
@@ -464,7 +467,7 @@ class Report:
         """The object ``texgraph crosscheck --json`` prints."""
         return {"pass": self.passed, "backends": [REFERENCE.name, CHECKED.name], "renderer": self.renderer,
                 "size": [self.width, self.height], "bound": self.bound_json(),
-                "outputs": [o.to_json() for o in self.outputs]}
+                "outputs": [o.to_json() for o in self.outputs], "vertices": [v.to_json() for v in self.vertices]}
 
 
 def _difference(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -501,7 +504,36 @@ def compare(name: str, cpu: np.ndarray, gpu: np.ndarray, ref: np.ndarray, tol: n
         passed=passed, ratio=ratio, over=over, flagged=flagged)
 
 
-STEPS = 5  # the mesh pass, three renders and the bounds: what ``progress`` counts
+def vertex_reports(graph: Graph, height: int, precision: Precision = SPEC) -> list[OutputReport]:
+    """Each displaced object's vertex positions (tessellated for an image ``height`` pixels
+    high), moved by the interpreter (float32; the reference float64) and by the GL vertex stage
+    (transform feedback, :func:`texgraph.scene.meshgl.displace_vertices`), compared as the pixels
+    of a bake (:func:`texgraph.scene.heights.vertex_layout`) against the error model's tolerance of
+    the same formula (:func:`texgraph.scene.heights.position_graph`).  Params take their defaults,
+    as the mesh passes' vertex stages do."""
+    scene = graph.scene
+    reports: list[OutputReport] = []
+    for o in scene.objects if scene is not None else ():
+        if o.displacement is None:
+            continue
+        soup, _ = displace.tessellated(o, o.displacement, scene.camera, height)
+        v = displace.vertices(soup, o.matrix)
+        count = len(v.position)
+        pg = heights.position_graph(scene.heights[o.index], o.displacement.scale)
+        w, rows, extra = heights.vertex_layout(v)
+
+        def per_vertex(a: np.ndarray) -> np.ndarray:
+            return a.reshape(w * rows, -1)[:count]
+        cpu, ref = (per_vertex(interp.evaluate(pg, w, rows, precision=p, extra=extra)[heights.POSITION])
+                    for p in ("f32", "f64"))
+        gpu, _ = meshgl.displace_vertices(scene.heights[o.index], v, o.displacement.scale)
+        bounds = tolerance(pg, w, rows, extra=extra, precision=precision)
+        reports.append(compare(o.name, cpu, gpu, ref, per_vertex(bounds.tolerance[heights.POSITION]),
+                               bounds.flagged[heights.POSITION].reshape(-1)[:count]))
+    return reports
+
+
+STEPS = 5  # the mesh pass (and vertex stages), three renders and the bounds: what ``progress`` counts
 
 
 def crosscheck(graph: Graph, width: int, height: int, params: dict[str, tuple] | None = None,
@@ -511,7 +543,8 @@ def crosscheck(graph: Graph, width: int, height: int, params: dict[str, tuple] |
     float64 interpreter, and compare the first two against the derived per-pixel tolerance.
     ``params`` are validated overrides (see :func:`texgraph.params.overrides`).  A scene's mesh
     pass runs once, on the CPU, and both backends shade its records (the mesh passes themselves
-    are compared in tests/test_mesh.py).  ``progress(done, STEPS)`` is called after each step.
+    are compared in tests/test_mesh.py); a displaced object's vertex positions are compared too
+    (:func:`vertex_reports`).  ``progress(done, STEPS)`` is called after each step.
     ``precision``: the error model's per-op constants (:data:`~texgraph.ops.precision.SPEC`, or
     :func:`calibrated`'s).  ``gpu``: the GL images, when already rendered (by a modified shader,
     as benchmarks/gate_sensitivity.py does)."""
@@ -522,6 +555,7 @@ def crosscheck(graph: Graph, width: int, height: int, params: dict[str, tuple] |
             progress(next(step), STEPS)
 
     extra = scene_render.mesh_records(graph, width, height, REFERENCE.mesh_pass)
+    vertices = vertex_reports(graph, height, precision)
     done()
     cpu = REFERENCE.render(graph, width, height, params=params, extra=extra)
     done()
@@ -533,7 +567,7 @@ def crosscheck(graph: Graph, width: int, height: int, params: dict[str, tuple] |
     bounds = tolerance(graph, width, height, params, extra=extra, precision=precision)
     done()
     outputs = [compare(n, cpu[n], gpu[n], ref[n], bounds.tolerance[n], bounds.flagged[n]) for n in graph.outputs]
-    return Report(outputs, CHECKED.renderer(), width, height, precision)
+    return Report(outputs, CHECKED.renderer(), width, height, precision, vertices)
 
 
 def calibrated(profile_file: str | Path | None = None, refresh: bool = False,
@@ -595,12 +629,12 @@ def write_heatmap(path: str, report: Report) -> None:
 def _text_report(report: Report) -> str:
     lines = [f"crosscheck {report.width}x{report.height}: {REFERENCE.name} (float32) vs {CHECKED.name} ({report.renderer}); "
              f"bound: {report.bound.describe()}" + (f", {report.bound.profile}" if report.bound.profile else "")]
-    for o in report.outputs:
+    for label, o in [(o.name, o) for o in report.outputs] + [(f"vertices of {v.name}", v) for v in report.vertices]:
         if o.flagged_fraction >= 1:  # no steady pixel: there is no worst ratio to give
             worst = "every pixel flagged"
         else:
             worst = "worst " + ("unbounded" if o.max_ratio is None else f"{o.max_ratio:.3g}") + " of it"
-        lines.append(f"  {'PASS' if o.passed else 'FAIL'} {o.name}: max_abs {o.max_abs:.3g}, rmse {o.rmse:.3g}, "
+        lines.append(f"  {'PASS' if o.passed else 'FAIL'} {label}: max_abs {o.max_abs:.3g}, rmse {o.rmse:.3g}, "
                      f"tolerance {o.tolerance:.3g} ({worst}), over {o.over_fraction:.2%}, "
                      f"flagged {o.flagged_fraction:.2%}")
     lines.append("pass" if report.passed else "FAIL")

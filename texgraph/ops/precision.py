@@ -122,15 +122,30 @@ def relative(ulps: float) -> Rule:
     return rule
 
 
+def moved_rounding(s: Site, own: np.ndarray) -> np.ndarray:
+    """``own``, a rule's bound on identical inputs, where it allows no difference at all (one
+    correctly rounded operation in the same place on both sides) raised to an ulp of the result,
+    2 EPS·|out|, where an argument may differ between the backends (its Δ > 0): two correctly
+    rounded results of different exact values may be neighbouring floats, however close the
+    values (p + (s·h)·n with h an ulp apart rounds to either of two floats)."""
+    moved = np.zeros((), dtype=bool)  # per pixel: any component of any argument
+    for d, t in zip(s.deltas, s.arg_types):
+        d = np.asarray(d) > 0
+        moved = moved | (d.any(axis=-1) if t.width > 1 and d.ndim >= 1 else d)
+    if s.node.type.width > 1 and moved.ndim >= 1:
+        moved = moved[..., None]
+    return np.where(moved & (np.asarray(own) == 0), 2 * EPS * np.abs(s.out), own)
+
+
 def div_error(s: Site):
     """Division: ½ulp (numpy) + GLSL's 2.5 ulp (or the measured error; none where measured
-    correctly rounded: the same quotient on both sides)."""
-    return s.precision.div_total * EPS * np.abs(s.out), None
+    correctly rounded: the same quotient on both sides of the same operands)."""
+    return moved_rounding(s, s.precision.div_total * EPS * np.abs(s.out)), None
 
 
 def sqrt_error(s: Site):
     """sqrt: ½ulp (numpy) + GLSL's 4.5 ulp (1/inversesqrt), or the measured error."""
-    return s.precision.sqrt_total * EPS * np.abs(s.out), None
+    return moved_rounding(s, s.precision.sqrt_total * EPS * np.abs(s.out)), None
 
 
 SUMS = frozenset({"add", "sub"})
@@ -159,7 +174,7 @@ def sum_error(s: Site):
     # + − × correctly: nothing where no reordering is possible (both sides give the same bits).
     a, b = s.args
     if not sum_may_move(s):
-        return np.zeros(()), None
+        return moved_rounding(s, np.zeros(())), None
     return EPS * (np.abs(s.out) + np.maximum(np.abs(a), np.abs(b))), None
 
 
@@ -306,8 +321,14 @@ def mul_error(s: Site):
     # correctly rounded multiply, and an fma, give it exactly.  Calibrated, none either where no
     # fusion or reordering is possible on a renderer measured to round × correctly.
     if not mul_may_move(s):
-        return np.zeros(()), None
-    return np.where(s.exact == s.out, 0.0, 1.5 * EPS * np.abs(s.out)), None
+        return moved_rounding(s, np.zeros(())), None
+    if s.precision.reassociates and _fed_by(s, {"mul", "div"}):
+        # Reassociated, (x·a)·b is computed as x·(a·b) (Mesa folds constant factors together):
+        # another product, whose partial product rounds in another place, so that the written one
+        # being exact says nothing of it.  ½ulp of the result, and the partial product's ½ulp,
+        # relative, which is as much of the result: 2 EPS·|out|, at least the 1 ulp measured.
+        return 2 * EPS * np.abs(s.out), None
+    return moved_rounding(s, np.where(s.exact == s.out, 0.0, 1.5 * EPS * np.abs(s.out))), None
 
 
 def exact_result(s: Site):

@@ -8,13 +8,18 @@ import numpy as np
 
 from ..backends import interp
 from ..inputs import SEEDS
-from ..ir import Graph
+from ..ir import Graph, NodeBuilder
+from ..types import BOOL, FLOAT, VEC3
 from .displace import HEIGHT, Vertices
 
+POSITION = "displaced_position"  # the output of :func:`position_graph`
+FLT_MAX = float(np.finfo(np.float32).max)
 
-def heights_cpu(height: Graph, v: Vertices, precision: str = "f32") -> np.ndarray:
-    """h at every vertex by the interpreter: the vertices laid out as a small image whose
-    renderer inputs are theirs (derivative seeds zero: a vertex has no footprint)."""
+
+def vertex_layout(v: Vertices) -> tuple[int, int, dict[str, np.ndarray]]:
+    """The vertices laid out as the pixels of a small bake, row by row from the top: its width,
+    its height and its renderer inputs (the vertices' own, padded with zeros; derivative seeds
+    zero: a vertex has no footprint).  Vertex k is pixel k of an output reshaped to (W·H, C)."""
     V = len(v.position)
     w = max(1, math.ceil(math.sqrt(V)))
     rows = max(1, -(-V // w))
@@ -25,9 +30,32 @@ def heights_cpu(height: Graph, v: Vertices, precision: str = "f32") -> np.ndarra
         extra[name] = pad
     for name, (t, _) in SEEDS.items():
         extra[name] = np.zeros((w * rows, t.width), np.float32)
+    return w, rows, extra
+
+
+def heights_cpu(height: Graph, v: Vertices, precision: str = "f32") -> np.ndarray:
+    """h at every vertex by the interpreter, over the bake of :func:`vertex_layout`."""
+    w, rows, extra = vertex_layout(v)
     out = interp.evaluate(height, w, rows, outputs=[HEIGHT], precision=precision, extra=extra)[HEIGHT]
-    h = out.reshape(-1)[:V].astype(np.float64)
+    h = out.reshape(-1)[:len(v.position)].astype(np.float64)
     return np.where(np.isfinite(h), h, 0.0)  # a non-finite height moves nothing
+
+
+def position_graph(height: Graph, scale: float) -> Graph:
+    """The height graph with one output more, :data:`POSITION`: the displaced position as the GL
+    vertex stage computes it (texgraph/scene/meshgl.py), ``position + (scale·h)·normal`` with a
+    non-finite h taken as 0, in the graph's own operations, so that the cross-check's error model
+    bounds the two vertex stages' difference as it bounds any output."""
+    g = height.rebuild(list(height.nodes), {n.id: n.id for n in height.nodes})
+    g.outputs, g.output_spans = dict(height.outputs), dict(height.output_spans)
+    b = NodeBuilder(g)
+    h = g.outputs[HEIGHT]
+    finite = b.op("le", (b.op("abs", (h,), FLOAT), b.const(FLT_MAX)), BOOL)  # false for NaN and ±∞
+    h = b.op("select", (finite, h, b.const(0.0)), FLOAT)
+    moved = b.add(b.input("position", VEC3), b.mul(b.mul(b.const(float(np.float32(scale))), h), b.input("normal", VEC3)))
+    g.outputs = {POSITION: moved}
+    g.output_spans = {POSITION: height.output_spans.get(HEIGHT)}
+    return g
 
 
 
