@@ -234,3 +234,18 @@ def test_worley_by_hand_with_the_points_at_the_cell_centres():
     assert d[1, 0] == 0.0
     solid = mtlx_noise.worley(p, np.float32(0.0), 1, True)
     assert solid.tolist() == mtlx_noise.cell2(p).tolist()  # the nearest point is in the point's own cell
+
+
+def test_worley_distance_slopes_by_hand():
+    # jitter 0: at (0.25, 0.5) moving along +x approaches the nearest point (0.5, 0.5) at unit speed
+    # and leaves the second, (-0.5, 0.5), at unit speed.
+    from texgraph.ops import mtlx_noise
+    p = np.array([[0.25, 0.5]], np.float32)
+    dp = np.array([[1.0, 0.0]], np.float32)
+    assert mtlx_noise.worley_d(p, dp, np.float32(0.0), 2)[0].tolist() == [-1.0, 1.0]
+
+
+def test_worley_with_a_varying_jitter_has_no_derivative():
+    with pytest.raises(CompileError) as e:
+        compile_text("output o: float = dx(mx_worley2d(uv * 4, jitter: uv.x))\n", "w.tg")
+    assert "a jitter that varies from pixel to pixel" in e.value.diagnostics[0].message

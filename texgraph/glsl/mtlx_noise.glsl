@@ -180,10 +180,11 @@ vec3 tg_mx_cellvec3(uvec3 c) {
     return vec3(tg_mx_bits_to_01(tg_mx_bjfinal(a, b, d)), tg_mx_bits_to_01(tg_mx_bjfinal(a + 1u, b, d)),
                 tg_mx_bits_to_01(tg_mx_bjfinal(a + 2u, b, d)));
 }
-void tg_mx_worley_keep(float dist, vec3 diff, inout vec3 best, inout vec3 nearest) {
-    if (dist < best.x) { best.z = best.y; best.y = best.x; best.x = dist; nearest = diff; }
-    else if (dist < best.y) { best.z = best.y; best.y = dist; }
-    else if (dist < best.z) { best.z = dist; }
+// keep dist among the three smallest (MaterialX's if / else-if cascade) and each one's offset
+void tg_mx_worley_keep(float dist, vec3 diff, inout vec3 best, inout vec3 o0, inout vec3 o1, inout vec3 o2) {
+    if (dist < best.x) { best.z = best.y; best.y = best.x; best.x = dist; o2 = o1; o1 = o0; o0 = diff; }
+    else if (dist < best.y) { best.z = best.y; best.y = dist; o2 = o1; o1 = diff; }
+    else if (dist < best.z) { best.z = dist; o2 = diff; }
 }
 // the distances to the nearest n feature points, or (style 1) the cell noise of the nearest one's cell
 vec3 tg_mx_worley_result(vec3 best, vec3 at, int style, int n, int dim) {
@@ -192,13 +193,17 @@ vec3 tg_mx_worley_result(vec3 best, vec3 at, int style, int n, int dim) {
     if (n == 1) return vec3(tg_mx_bits_to_01(dim == 2 ? tg_mx_hash2(c.x, c.y) : tg_mx_hash3(c.x, c.y, c.z)));
     return dim == 2 ? tg_mx_cellvec2(c) : tg_mx_cellvec3(c);
 }
-//! helper mx_worley2d needs mx_worley
-vec3 tg_mx_worley2d(vec2 p, float jitter, int style, int n) {
+// each distance F's change along dp: -(offset . dp) / F, 0 at the feature point
+float tg_mx_worley_slope(float best, vec3 offset, vec3 dp) {
+    float f = sqrt(best);
+    return f > 0.0 ? -dot(offset, dp) / f : 0.0;
+}
+void tg_mx_worley2d_search(vec2 p, float jitter, out vec3 best, out vec3 o0, out vec3 o1, out vec3 o2) {
     vec2 i = floor(p);
     vec2 f = p - i;
     uvec3 c = tg_mx_cell(vec3(i, 0.0));
-    vec3 best = vec3(1e6);
-    vec3 nearest = vec3(0.0);
+    best = vec3(1e6);
+    o0 = o1 = o2 = vec3(0.0);
     for (int x = -1; x <= 1; ++x) {
         for (int y = -1; y <= 1; ++y) {
             vec2 q = vec2(ivec2(c.xy + uvec2(ivec2(x, y))));
@@ -207,18 +212,16 @@ vec3 tg_mx_worley2d(vec2 p, float jitter, int style, int n) {
             off *= jitter;
             off += 0.5;
             vec2 diff = (vec2(float(x), float(y)) + off) - f;
-            tg_mx_worley_keep(dot(diff, diff), vec3(diff, 0.0), best, nearest);
+            tg_mx_worley_keep(dot(diff, diff), vec3(diff, 0.0), best, o0, o1, o2);
         }
     }
-    return tg_mx_worley_result(best, vec3(nearest.xy + p, 0.0), style, n, 2);
 }
-//! helper mx_worley3d needs mx_worley
-vec3 tg_mx_worley3d(vec3 p, float jitter, int style, int n) {
+void tg_mx_worley3d_search(vec3 p, float jitter, out vec3 best, out vec3 o0, out vec3 o1, out vec3 o2) {
     vec3 i = floor(p);
     vec3 f = p - i;
     uvec3 c = tg_mx_cell(i);
-    vec3 best = vec3(1e6);
-    vec3 nearest = vec3(0.0);
+    best = vec3(1e6);
+    o0 = o1 = o2 = vec3(0.0);
     for (int x = -1; x <= 1; ++x) {
         for (int y = -1; y <= 1; ++y) {
             for (int z = -1; z <= 1; ++z) {
@@ -228,9 +231,33 @@ vec3 tg_mx_worley3d(vec3 p, float jitter, int style, int n) {
                 off *= jitter;
                 off += 0.5;
                 vec3 diff = (vec3(float(x), float(y), float(z)) + off) - f;
-                tg_mx_worley_keep(dot(diff, diff), diff, best, nearest);
+                tg_mx_worley_keep(dot(diff, diff), diff, best, o0, o1, o2);
             }
         }
     }
-    return tg_mx_worley_result(best, nearest + p, style, n, 3);
+}
+//! helper mx_worley2d needs mx_worley
+vec3 tg_mx_worley2d(vec2 p, float jitter, int style, int n) {
+    vec3 best, o0, o1, o2;
+    tg_mx_worley2d_search(p, jitter, best, o0, o1, o2);
+    return tg_mx_worley_result(best, vec3(o0.xy + p, 0.0), style, n, 2);
+}
+//! helper mx_worley3d needs mx_worley
+vec3 tg_mx_worley3d(vec3 p, float jitter, int style, int n) {
+    vec3 best, o0, o1, o2;
+    tg_mx_worley3d_search(p, jitter, best, o0, o1, o2);
+    return tg_mx_worley_result(best, o0 + p, style, n, 3);
+}
+//! helper mx_worley2d_d needs mx_worley
+vec3 tg_mx_worley2d_d(vec2 p, vec2 dp, float jitter) {
+    vec3 best, o0, o1, o2;
+    tg_mx_worley2d_search(p, jitter, best, o0, o1, o2);
+    vec3 d = vec3(dp, 0.0);
+    return vec3(tg_mx_worley_slope(best.x, o0, d), tg_mx_worley_slope(best.y, o1, d), tg_mx_worley_slope(best.z, o2, d));
+}
+//! helper mx_worley3d_d needs mx_worley
+vec3 tg_mx_worley3d_d(vec3 p, vec3 dp, float jitter) {
+    vec3 best, o0, o1, o2;
+    tg_mx_worley3d_search(p, jitter, best, o0, o1, o2);
+    return vec3(tg_mx_worley_slope(best.x, o0, dp), tg_mx_worley_slope(best.y, o1, dp), tg_mx_worley_slope(best.z, o2, dp));
 }

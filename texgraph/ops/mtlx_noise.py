@@ -273,19 +273,19 @@ def _lattice(v: np.ndarray) -> np.ndarray:
     return np.clip(np.floor(v), LATTICE_MIN, LATTICE_MAX).astype(np.int32).view(np.uint32)
 
 
-def worley(p: np.ndarray, jitter, nearest: int, solid: bool) -> np.ndarray:
-    """MaterialX's ``mx_worley_noise`` (metric 0, Euclidean) of 2D or 3D points: the distances to
-    the ``nearest`` (1 to 3) closest feature points among the 3ⁿ cells around ``p`` (a point per
-    cell at ``cell + (cell_noise_vec3 − ½)·jitter + ½``), or with ``solid`` the cell noise of the
-    nearest one's cell.  MaterialX's loop order (x, then y, then z, from −1 to 1), its strict ``<``
-    and its float32 operations in its order: ``(..., nearest)``, or ``(...)`` for one."""
+def worley_search(p: np.ndarray, jitter, nearest: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """MaterialX's search of ``mx_worley_noise`` (metric 0) around 2D or 3D points: the squared
+    distances to the ``nearest`` closest feature points among the 3ⁿ cells around ``p`` (a point
+    per cell at ``cell + (cell_noise_vec3 − ½)·jitter + ½``), closest first, and each one's offset
+    from the point.  MaterialX's loop order (x, then y, then z, from −1 to 1), its strict ``<`` and
+    its float32 operations in its order."""
     dt = p.dtype.type
     dim = p.shape[-1]
     cell, f = cells(p)
     jitter = np.asarray(jitter, p.dtype)
     half = dt(0.5)
     best = [np.full(p.shape[:-1], dt(1e6), p.dtype) for _ in range(nearest)]
-    minpos = np.zeros(p.shape, p.dtype)
+    offsets = [np.zeros(p.shape, p.dtype) for _ in range(nearest)]
     for offset in _OFFSETS[dim]:
         with np.errstate(over="ignore"):  # MaterialX's int addition, wrapping
             q = [_lattice((cell[..., k] + _U32(o & 0xFFFFFFFF)).view(np.int32).astype(dt))
@@ -299,14 +299,40 @@ def worley(p: np.ndarray, jitter, nearest: int, solid: bool) -> np.ndarray:
         for k in range(nearest - 1, -1, -1):  # MaterialX's if / else-if cascade, from the far end
             moved = np.logical_or.reduce(closer[:k]) if k else np.zeros_like(closer[0])
             best[k] = np.where(moved, best[k - 1] if k else best[k], np.where(closer[k], dist, best[k]))
-        minpos = np.where(closer[0][..., None], diff, minpos)
+            offsets[k] = np.where(moved[..., None], offsets[k - 1] if k else offsets[k],
+                                  np.where(closer[k][..., None], diff, offsets[k]))
+    return best, offsets
+
+
+def worley(p: np.ndarray, jitter, nearest: int, solid: bool) -> np.ndarray:
+    """MaterialX's ``mx_worley_noise`` (metric 0, Euclidean): the distances to the ``nearest`` (1
+    to 3) closest feature points (:func:`worley_search`), or with ``solid`` the cell noise of the
+    nearest one's cell: ``(..., nearest)``, or ``(...)`` for one."""
+    dim = p.shape[-1]
+    best, offsets = worley_search(p, jitter, nearest)
     if solid:
-        at = minpos + p
+        at = offsets[0] + p
         if nearest == 1:
             return (cell2 if dim == 2 else cell3)(at)
-        return np.stack(cell_vec3([_lattice(at[..., k]) for k in range(dim)], dt)[:nearest], -1)
+        return np.stack(cell_vec3([_lattice(at[..., k]) for k in range(dim)], p.dtype.type)[:nearest], -1)
     out = np.sqrt(np.stack(best, -1))
     return out[..., 0] if nearest == 1 else out
+
+
+def worley_d(p: np.ndarray, dp: np.ndarray, jitter, nearest: int) -> np.ndarray:
+    """The change of :func:`worley`'s distances along ``dp``: a feature point stays put while the
+    point moves, so each distance F changes by −(offset·dp)/F (0 where F is 0)."""
+    dt = p.dtype.type
+    best, offsets = worley_search(p, jitter, nearest)
+    out = []
+    for b, o in zip(best, offsets):
+        dot = o[..., 0] * dp[..., 0] + o[..., 1] * dp[..., 1]
+        if p.shape[-1] == 3:
+            dot = dot + o[..., 2] * dp[..., 2]
+        f = np.sqrt(b)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out.append(np.where(f > 0, -dot / np.where(f > 0, f, dt(1.0)), dt(0.0)))
+    return out[0] if nearest == 1 else np.stack(out, -1)
 
 
 _OFFSETS = {2: [(x, y) for x in (-1, 0, 1) for y in (-1, 0, 1)],
@@ -383,18 +409,37 @@ As `mx_cellnoise2d`, of the three coordinates of `⌊p⌋` (`mx_hash_int(x, y, z
    accuracy="exact", error=P.exact_result, derivative_doc=_DOC_CELL, derivative=PIECEWISE_CONSTANT)
 
 
-_WORLEY_D = ("MaterialX's worley distance has no derivative in texgraph (the nearest feature point it would "
-             "need is not an output); its solid style is piecewise constant")
+_WORLEY_JITTER = ("the derivative of MaterialX's worley distance is taken along the point only: a jitter "
+                  "that varies from pixel to pixel moves the feature points, which it does not follow")
 
 
-def _worley_derivative(d, node: Node, dargs: list[int | None]) -> None:
-    """Solid cells are piecewise constant (zero); the distance is refused with the reason."""
+def _worley_derivative(d, node: Node, dargs: list[int | None]) -> int | None:
+    """Solid cells are piecewise constant (zero); a distance changes by −(offset·dp)/F, the op's
+    ``_d``; refused where the jitter itself varies."""
     if node.attr("style") == "solid":
         return None
-    raise DerivativeError(_WORLEY_D)
+    if dargs[1] is not None:
+        raise DerivativeError(_WORLEY_JITTER)
+    if dargs[0] is None:
+        return None
+    return d.op(node.op + "_d", (node.args[0], dargs[0], node.args[1]), node.type)
 
 
-_worley_derivative.reason = _WORLEY_D  # type: ignore[attr-defined]  # what a refusal says (docs, tests)
+def _worley_d_error(s: P.Site):
+    """As the noise (:data:`ROUNDING`), but a distance's slope jumps where two feature points
+    swap rank: pixels where one of the ranks it reads (and the next, which can take its place) are
+    as near as rounding and the point's deviation allow are flagged."""
+    p, dp, jitter = (np.asarray(a, np.float64) for a in s.args)
+    nearest = s.node.type.width
+    best, _ = worley_search(p, jitter, nearest + 1)
+    delta = np.max(np.abs(np.asarray(s.deltas[0], np.float64)), axis=-1, initial=0.0) if np.ndim(s.deltas[0]) \
+        else np.abs(float(s.deltas[0]))
+    tie = np.zeros((), bool)
+    for k in range(nearest):
+        band = ROUNDING * np.maximum(1.0, best[k + 1]) + 4.0 * np.sqrt(best[k + 1]) * delta
+        tie = tie | (best[k + 1] - best[k] <= band)  # shapes broadcast: a uniform point, a varying deviation
+    bound, _ = _error(s)
+    return bound, tie
 
 
 def _worley_error(s: P.Site):
@@ -428,8 +473,12 @@ MaterialX."""
 
 
 _DOC_WORLEY = ("`mx_worley2d`, `mx_worley3d` and their `_vec2`, `_vec3` forms",
-               "`style: solid`: 0; `style: distance`: not available (an error where one is needed)",
-               "solid: at cell faces and where two feature points tie, 0")
+               "`style: distance`: each distance F changes by −(offset to its feature point · dp)/F, "
+               "`mx_worley2d_d(p, dp, jitter)` (an error where the jitter varies); `style: solid`: 0",
+               "where two feature points swap rank, the nearer one's; at a feature point 0; solid: 0")
+_DOC_WORLEY_D = ("`mx_worley2d_d`, `mx_worley3d_d` and their `_vec2`, `_vec3` forms",
+                 "not available (an error where one is needed)", "")
+_SECOND_WORLEY = "MaterialX's worley distance has first derivatives only"
 
 for _dim in (2, 3):
     for _nearest in (1, 2, 3):
@@ -444,6 +493,17 @@ for _dim in (2, 3):
                _dim, _nearest, _pick),
            helpers=(f"mx_worley{_dim}d",), family=F, accuracy="noise", error=_worley_error,
            derivative=_worley_derivative, derivative_doc=_DOC_WORLEY)
+        op(f"{_name}_d", f"{_name}_d(p: vec{_dim}, dp: vec{_dim}, jitter: float = 1.0) -> {_result}",
+           f"""The change of `{_name}`'s distances at p along dp (`style: distance`): a feature point stays
+put as the point moves, so each distance F changes by −(offset to its point · dp)/F, 0 at the point itself.
+
+What `dx({_name}(p))` is built from (`{_name}_d(p, dx(p), jitter)`); also a directional derivative of
+your own. Where two feature points swap rank the slope jumps; first derivatives only.""",
+           numpy=(lambda n: lambda ev, p, dp, jitter: worley_d(p, dp, jitter, n))(_nearest),
+           glsl=(lambda d, pick: lambda g, node, args: (
+               f"tg_mx_worley{d}d_d({args['p']}, {args['dp']}, {args['jitter']}){pick}"))(_dim, _pick),
+           helpers=(f"mx_worley{_dim}d_d",), family=F, accuracy="noise", error=_worley_d_error,
+           derivative=not_differentiable(_SECOND_WORLEY), derivative_doc=_DOC_WORLEY_D)
 
 
 def _fractal(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
