@@ -249,3 +249,10 @@ def test_worley_with_a_varying_jitter_has_no_derivative():
     with pytest.raises(CompileError) as e:
         compile_text("output o: float = dx(mx_worley2d(uv * 4, jitter: uv.x))\n", "w.tg")
     assert "a jitter that varies from pixel to pixel" in e.value.diagnostics[0].message
+
+
+def test_a_colour_space_whose_graph_needs_a_matrix_is_converted_on_load_with_a_warning():
+    text = (CORPUS / "image_minified.mtlx").read_text().replace("srgb_texture", "acescg")
+    tg, warnings = translate.import_document(CORPUS / "acescg.mtlx", text=text)
+    assert 'colorspace: "ACEScg"' in tg and "_cm_" not in tg
+    assert any("converted on load, before filtering" in w.message and w.severity == "warning" for w in warnings)
