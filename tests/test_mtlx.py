@@ -256,3 +256,14 @@ def test_a_colour_space_whose_graph_needs_a_matrix_is_converted_on_load_with_a_w
     tg, warnings = translate.import_document(CORPUS / "acescg.mtlx", text=text)
     assert 'colorspace: "ACEScg"' in tg and "_cm_" not in tg
     assert any("converted on load, before filtering" in w.message and w.severity == "warning" for w in warnings)
+
+
+def test_export_refuses_sample_settings_materialx_cannot_hold_once(tmp_path):
+    src = tmp_path / "m.tg"
+    tex = Path(__file__).resolve().parents[1] / "examples" / "textures" / "brick_albedo.png"
+    src.write_text(f'texture t: 2d = "{tex}"\nlet s = sample(t, uv, mip: none)\n'
+                   "output o: color = s.rgb\noutput g: float = s.g\n")
+    with pytest.raises(CompileError) as e:
+        export.export_file(src, tmp_path)
+    (d,) = e.value.diagnostics
+    assert "mip: none cannot be written" in d.message

@@ -102,7 +102,10 @@ class Exporter:
         self.reserved: set[str] = set()
 
     def refuse(self, node: Node, why: str) -> tuple:
-        self.diagnostics.append(Diagnostic(f"cannot export the op '{node.op}' to MaterialX: {why}", node.span))
+        """A diagnostic that ``node`` cannot be exported (once, however many nodes read it)."""
+        message = f"cannot export the op '{node.op}' to MaterialX: {why}"
+        if not any(d.message == message and d.span == node.span for d in self.diagnostics):
+            self.diagnostics.append(Diagnostic(message, node.span))
         return ("value", "0")
 
     def new(self, category: str, mtype: str, base: str = ""):
@@ -260,11 +263,16 @@ class Exporter:
         return ("node", e.getName())
 
     def image(self, node: Node, mtype: str) -> tuple:
-        """The image node of type ``mtype`` reading the ``sample`` ``node`` (one per sample and type),
-        named after its texture so that import-mtlx names the texture as it was."""
+        """The image node of type ``mtype`` reading the ``sample`` ``node``: one per sample and type
+        (a refusal too is said once)."""
         key = (node.id, mtype)
-        if key in self.images:
-            return self.images[key]
+        if key not in self.images:
+            self.images[key] = self.new_image(node, mtype)
+        return self.images[key]
+
+    def new_image(self, node: Node, mtype: str) -> tuple:
+        """An image node of type ``mtype`` for the ``sample`` ``node``, named after its texture so
+        that import-mtlx names the texture as it was."""
         ref = _texture(node)
         if ref is None or getattr(ref.texture, "kind", "2d") != "2d":
             return self.refuse(node, "only 2d textures have a MaterialX image node")
@@ -272,16 +280,16 @@ class Exporter:
                                       ("aniso", 1, "MaterialX's image has no anisotropy input")):
             if node.attr(setting, default) != default:
                 return self.refuse(node, f"{setting}: {node.attr(setting)} cannot be written: {why}")
+        space = _colorspace(ref.texture.colorspace)
+        if space is None:
+            return self.refuse(node, f"the colour space '{ref.texture.colorspace}' of texture '{ref.name}' has no "
+                                     "MaterialX name in texgraph's table (docs/materialx.md)")
         name = self.unique(ref.name[:-len("_file")] if ref.name.endswith("_file") else ref.name)
         n = self.ng.addNode("image", name, mtype)
         path = Path(ref.path)
         rel = os.path.relpath(path, self.out_dir) if self.out_dir is not None else str(path)
         f = n.addInput("file", "filename")
         f.setValueString(Path(rel).as_posix())
-        space = _colorspace(ref.texture.colorspace)
-        if space is None:
-            return self.refuse(node, f"the colour space '{ref.texture.colorspace}' of texture '{ref.name}' has no "
-                                     "MaterialX name in texgraph's table (docs/materialx.md)")
         if space:
             f.setColorSpace(space)
         self.connect(n, "texcoord", node.args[0])
@@ -297,8 +305,7 @@ class Exporter:
         if "border" in modes:
             n.setInputValue("default", self.mx.Color4(*node.attr("border")) if mtype == "color4" else
                             ", ".join(repr(float(c)) for c in node.attr("border")[:WIDTHS[mtype]]), mtype)
-        self.images[key] = ("node", n.getName())
-        return self.images[key]
+        return ("node", n.getName())
 
     def unique(self, wanted: str) -> str:
         """``wanted``, or with a number after it, not yet a node of the graph."""
