@@ -17,7 +17,7 @@ from ..diagnostics import CompileError, Diagnostic, Span, did_you_mean
 from ..textures import glsl as texglsl
 from ..textures.sampling import MAX_ANISOTROPY
 from ..textures import cube, hardware, udim
-from .precision import EPS, NUMPY_ULP, Site
+from .precision import EPS, Site
 from .registry import op
 
 F = "image"
@@ -149,9 +149,22 @@ def _check(attrs):
 # log2 (the blend between two levels of trilinear selection).  A weight off by e moves the result
 # by at most e·R, R the texels' and border's range; sums of taps round by 8u·M per tap (u = 2^-24,
 # M the largest magnitude), once per anisotropic tap.  Nearest-level selection compares squared
-# footprints with powers of two (no log2), so it adds nothing.
-TEX_COS_ABS = 7.5e-8 + NUMPY_ULP * EPS  # llvmpipe's cos within 7.5e-8 of float64; numpy's float32 4 ulp
-TEX_LOG2_ABS = 1.1e-6 + NUMPY_ULP * EPS * 32  # llvmpipe's log2 within 1.1e-6; numpy 4 ulp of λ ≤ 32
+# footprints with powers of two (no log2), so it adds nothing.  The built-ins' errors are the
+# precision context's (the specification's, or the probe's measurements): cos(πs) has its
+# argument in [0, π]; the blend is λ − ⌊λ⌋ with λ = ½·log2 ρ², ρ² ≥ 1, and matters only where
+# λ ≤ levels − 1, so log2's result is at most 2·(levels − 1) (its absolute error inside [0.5, 2],
+# its ulps of that beyond); each side adds the interpreter's float32 ulps of the same values.
+
+
+def tex_cos_abs(P) -> float:
+    """How far the two sides' cos of a "sharp" weight may differ."""
+    return P.sin_cos_abs + P.numpy_ulp * EPS
+
+
+def tex_log2_abs(P, levels: int) -> float:
+    """How far the two sides' log2 of a squared footprint may differ where it picks the blend."""
+    top = 2.0 * max(levels - 1, 1)
+    return max(P.log_abs, P.log_ulp * EPS * top) + P.numpy_ulp * EPS * top
 
 
 # Cube maps (docs/textures.md, "Cube maps"): on top of the above, the face coordinates and the
@@ -173,9 +186,9 @@ def _sample_cube(s: Site, tex) -> tuple[np.ndarray, np.ndarray]:
     n = tex.size(0)[0]
     own = 8 * 2.0**-24 * m * smp.anisotropy + 2 * CUBE_WEIGHT_SLOPE[smp.filter] * 3 * EPS * n * r
     if smp.filter == "sharp":
-        own += 2 * 0.5 * TEX_COS_ABS * r
+        own += 2 * 0.5 * tex_cos_abs(s.precision) * r
     if smp.mip == "linear":
-        own += 0.5 * (TEX_LOG2_ABS + CUBE_WINDOW) * r
+        own += 0.5 * (tex_log2_abs(s.precision, tex.level_count) + CUBE_WINDOW) * r
     shape = np.shape(s.out)[:-1]
     args = [np.broadcast_to(np.asarray(a, dtype=np.float64), shape + (3,)).reshape(-1, 3) for a in s.args[:3]]
     fp = cube.footprint(tex, smp.anisotropy, *args)
@@ -238,9 +251,9 @@ def _sample_explicit(s: Site, tex):
     dims = {"1d": 1, "2d": 2, "3d": 3, "2darray": 2, "udim": 2}[tex.kind]
     own = 8 * 2.0**-24 * m * int(node.attr("aniso"))
     if node.attr("filter") == "sharp":
-        own += dims * 0.5 * TEX_COS_ABS * r
+        own += dims * 0.5 * tex_cos_abs(s.precision) * r
     if node.attr("mip") == "linear":
-        own += 0.5 * TEX_LOG2_ABS * r
+        own += 0.5 * tex_log2_abs(s.precision, tex.level_count) * r
     return np.full(np.shape(s.out), own), None
 
 
