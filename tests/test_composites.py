@@ -85,3 +85,16 @@ def test_over_expansion_worked_by_hand():
     assert np.allclose(px[0, 0], [2 / 3, 0, 1 / 3, 0.75], atol=1e-15)
     clear = compile_text("output o: rgba = over(rgba(1, 0, 0, 0), rgba(0, 1, 0, 0 * uv.x))", "c.tg").graph
     assert np.array_equal(interp.evaluate(clear, 2, 2, precision="f64")["o"][0, 0], [0, 0, 0, 0])
+
+
+def test_a_composite_that_passes_an_argument_of_the_wrong_type_is_caught_when_built():
+    # Builders call ops past the resolver: only's `when` takes a float, a comparison is a bool.
+    from texgraph.ops.composite import Expander
+    from texgraph.types import BOOL, FLOAT
+
+    b = Expander(Graph())
+    x = b.const(1.0)
+    flag = b.op("lt", (x, b.const(2.0)), BOOL)
+    with pytest.raises(TypeError, match="only's when is a float, given a bool"):
+        b.op("only", (x, flag), FLOAT)
+    assert b.op("only", (x, x), FLOAT) is not None

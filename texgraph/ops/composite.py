@@ -11,8 +11,23 @@ from typing import Any
 
 from ..diagnostics import Span
 from ..ir import Graph, Node, NodeBuilder
-from ..types import Type
-from .registry import get
+from ..types import BY_NAME, Type
+from .registry import OpDef, get
+
+
+def check_args(definition: OpDef, types: list[Type]) -> None:
+    """Raise where an argument's type cannot be the op's parameter: a composite's ``build`` calls
+    ops directly, past the resolver that checks what a user writes (a bool passed where a float
+    is taken would otherwise reach the backends, which read it differently)."""
+    params = definition.value_params
+    if len(params) != len(types):  # stops become arguments; structural ops (construct) list none
+        return
+    for p, t in zip(params, types):
+        want = BY_NAME.get(p.type)
+        if want is not None and (want.base, want.width) != (t.base, t.width):
+            raise TypeError(f"{definition.name}'s {p.name} is a {p.type}, given a {t.name}")
+        if p.type == "P" and not (t.is_float and t.width <= 3):
+            raise TypeError(f"{definition.name}'s {p.name} is a point (float, vec2 or vec3), given a {t.name}")
 
 
 class Expander(NodeBuilder):
@@ -25,6 +40,7 @@ class Expander(NodeBuilder):
 
     def op(self, op_name: str, args: tuple[int, ...] | list[int], type: Type, **attrs: Any) -> int:
         definition = get(op_name)
+        check_args(definition, [self.type(a) for a in args])
         if definition.build is None or (self.keep_native and definition.keeps_native(attrs)):
             return super().op(op_name, args, type, **attrs)
         node = Node(-1, op_name, tuple(args), tuple(sorted(attrs.items())), type, self.span)
