@@ -133,6 +133,54 @@ def test_adaptive_refines_where_the_camera_sees():
     assert all(c <= 2 for c in edges.values())
 
 
+def _edge_uses(points: np.ndarray) -> np.ndarray:
+    """How many triangles use each edge of a soup's ``(T, 3, 3)`` points, edges named by their ends
+    (−0 is 0); the pole rows' triangles with two corners at the pole are left out."""
+    _, ids = np.unique(points.reshape(-1, 3) + 0.0, axis=0, return_inverse=True)
+    tri = ids.reshape(-1, 3)
+    tri = tri[(tri[:, 0] != tri[:, 1]) & (tri[:, 1] != tri[:, 2]) & (tri[:, 2] != tri[:, 0])]
+    edges = np.sort(np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]]), axis=1)
+    return np.unique(edges, axis=0, return_counts=True)[1]
+
+
+@pytest.mark.parametrize("shape", ["sphere(radius: 0.6", "cylinder(radius: 0.5, height: 1.2"])
+def test_refinement_puts_its_midpoints_on_the_curved_surface(shape):
+    # Split at the chord's midpoint, a sphere refined from a coarse cut kept that cut's polyhedron,
+    # whose creases showed as dark notches along the coarse grid (scene_displaced's ball): every
+    # midpoint is put onto the surface, its normal the surface's, and the soup stays closed.
+    g = scene(f"object o = {shape}, material: m, displacement: 0, tessellation: 3, edge_pixels: 2)\n")
+    o = g.scene.objects[0]
+    soup, levels = displace.tessellated(o, o.displacement, g.scene.camera, 96)
+    assert levels > 0
+    p, n = soup.p.reshape(-1, 3), soup.n.reshape(-1, 3)
+    if shape.startswith("sphere"):
+        np.testing.assert_allclose(np.linalg.norm(p, axis=-1), 0.6, rtol=1e-12)
+        np.testing.assert_allclose(n, p / 0.6, atol=1e-12)
+    else:
+        side = np.abs(n[:, 1]) < 0.5
+        np.testing.assert_allclose(np.hypot(p[side, 0], p[side, 2]), 0.5, rtol=1e-12)
+        np.testing.assert_allclose(n[side], p[side] * [1, 0, 1] / 0.5, atol=1e-12)
+        np.testing.assert_array_equal(np.abs(p[~side, 1]), 0.6)  # the caps stay flat
+        assert (np.hypot(p[~side, 0], p[~side, 2]) <= 0.5 * (1 + 1e-12)).all()
+    assert (_edge_uses(soup.p) == 2).all()  # closed: no crack where neighbours split an edge
+
+
+def test_a_seam_vertex_written_twice_shares_its_normal():
+    # torus.obj writes its seams' vertices twice, once rounded otherwise (1.35 0 0 and
+    # 1.35 -8.573e-17 0): counted apart, each side's normal was summed over its own faces alone,
+    # up to 39° apart, a hard seam across the ring.
+    g = scene('object r = mesh("models/torus.obj", material: m, displacement: 0.5 + 0.5 * sin(uv.x * tau * 24), '
+              "displacement_scale: 0.06, tessellation: 2)\n")
+    _, mesh = displaced(g, "r")
+    p, n = mesh.positions.reshape(-1, 3), mesh.normals.reshape(-1, 3)
+    _, group = np.unique(np.round(p / 1e-6) + 0.0, axis=0, return_inverse=True)
+    group = group.reshape(-1)
+    first = np.zeros((group.max() + 1, 3))
+    first[group] = n
+    assert len(np.unique(group)) < len(np.unique(p, axis=0))  # there are seams: points written twice
+    np.testing.assert_allclose(n, first[group], atol=1e-6)
+
+
 def test_degenerate_triangles_stay_finite():
     # A mesh with a zero-area sliver is dropped by the loader; a sphere's pole rows are zero-area
     # before moving and get area when the height differs across the pole (uv.x varies there).

@@ -16,7 +16,7 @@ effect and the declaration that needs it).
 from __future__ import annotations
 
 from collections import OrderedDict
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
@@ -72,6 +72,9 @@ class Soup:
     p: np.ndarray
     uv: np.ndarray | None
     n: np.ndarray
+    # The primitive's curved surface, onto which refinement puts its midpoints: ("sphere", r) or
+    # ("cylinder", r); None where every edge lies on the surface (a plane, a box, a mesh).
+    curved: tuple[str, float] | None = None
 
     @property
     def count(self) -> int:
@@ -104,12 +107,31 @@ def _oriented(s: Soup) -> Soup:
     flip = np.einsum("ij,ij->i", c, s.n.sum(axis=1)) < 0
     order = np.where(flip[:, None], [0, 2, 1], [0, 1, 2])
     rows = np.arange(s.count)[:, None]
-    return Soup(s.p[rows, order], None if s.uv is None else s.uv[rows, order], s.n[rows, order])
+    return Soup(s.p[rows, order], None if s.uv is None else s.uv[rows, order], s.n[rows, order], s.curved)
 
 
 def _concat(parts: list[Soup]) -> Soup:
     return Soup(np.concatenate([s.p for s in parts]), np.concatenate([s.uv for s in parts]),
-                np.concatenate([s.n for s in parts]))
+                np.concatenate([s.n for s in parts]), parts[0].curved)
+
+
+def _onto(curved: tuple[str, float], p: np.ndarray, n: np.ndarray, a: np.ndarray,
+          b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The midpoint ``p`` (normal ``n``) of the edge from ``a`` to ``b`` put onto the primitive's
+    curved surface: radially onto a sphere, its normal the radial one; onto a cylinder's circle
+    (y kept) where both ends are on it, the side's normal radial (a cap keeps its own).  A
+    function of the ends alone, so that two triangles sharing an edge move its midpoint alike."""
+    kind, r = curved
+    if kind == "sphere":
+        q = _unit(p, n)
+        return q * r, q
+    ring = [np.hypot(x[:, 0], x[:, 2]) for x in (a, b, p)]
+    on = (np.abs(ring[0] - r) <= 1e-9 * r) & (np.abs(ring[1] - r) <= 1e-9 * r) & (ring[2] > 0)
+    scale = np.where(on, r / np.where(ring[2] > 0, ring[2], 1.0), 1.0)
+    moved = p * np.stack([scale, np.ones_like(scale), scale], axis=-1)
+    side = on & (np.abs(n[:, 1]) < 0.5)
+    radial = moved * np.array([1.0, 0.0, 1.0]) / r
+    return moved, np.where(side[:, None], radial, n)
 
 
 def primitive_soup(shape: str, size: tuple[float, ...], n: int) -> Soup:
@@ -133,7 +155,7 @@ def primitive_soup(shape: str, size: tuple[float, ...], n: int) -> Soup:
             q = np.stack([np.sin(lam) * cp, np.where(v == 0, -1.0, np.where(v == 1, 1.0, np.sin(phi))),
                           np.cos(lam) * cp], axis=-1)
             return q * r, np.stack([u, v], axis=-1), q
-        return _grid(sphere, 2 * n, n, periodic_u=True)
+        return replace(_grid(sphere, 2 * n, n, periodic_u=True), curved=("sphere", r))
     if shape == "box":
         half = np.asarray(size) / 2
         parts = []
@@ -169,7 +191,7 @@ def primitive_soup(shape: str, size: tuple[float, ...], n: int) -> Soup:
                 uv = np.stack([p[..., 0] / (2 * r) + 0.5, 0.5 - p[..., 2] / (2 * r)], axis=-1)
                 return p, uv, np.broadcast_to([0.0, sign, 0.0], p.shape).copy()
             parts.append(_grid(cap, 2 * n, n, periodic_u=True))
-        return _concat(parts)
+        return replace(_concat(parts), curved=("cylinder", r))
     raise ValueError(f"no tessellation for a {shape}")
 
 
@@ -284,16 +306,19 @@ def _split(s: Soup, split: np.ndarray) -> Soup:
         sel = c == kind
         if not sel.any():
             continue
-        for f, x in enumerate(fields):
+        v = [x[sel] if x is not None else None for x in fields]
+        mids = [None if x is None else [(x[:, k] + x[:, (k + 1) % 3]) * 0.5 for k in range(3)] for x in v]
+        mids[2] = [_unit(m, v[2][:, k]) for k, m in enumerate(mids[2])]
+        if s.curved is not None:  # on the surface, not on the chord of the cut that came before
+            for k in range(3):
+                mids[0][k], mids[2][k] = _onto(s.curved, mids[0][k], mids[2][k], v[0][:, k], v[0][:, (k + 1) % 3])
+        for f, x in enumerate(v):
             if x is None:
                 continue
-            v = x[sel]
-            mids = [(v[:, k] + v[:, (k + 1) % 3]) * 0.5 for k in range(3)]
-            if f == 2:
-                mids = [_unit(m, v[:, k]) for k, m in enumerate(mids)]
-            pts = np.concatenate([v, np.stack(mids, axis=1)], axis=1)  # corners 0-2, midpoints 3-5
+            pts = np.concatenate([x, np.stack(mids[f], axis=1)], axis=1)  # corners 0-2, midpoints 3-5
             out[f].append(np.concatenate([pts[:, list(p)] for p in patterns]))
-    return Soup(np.concatenate(out[0]), np.concatenate(out[1]) if s.uv is not None else None, np.concatenate(out[2]))
+    return Soup(np.concatenate(out[0]), np.concatenate(out[1]) if s.uv is not None else None, np.concatenate(out[2]),
+                s.curved)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -328,6 +353,20 @@ def vertices(s: Soup, matrix: np.ndarray) -> Vertices:
     return Vertices(*f32, inverse.reshape(-1, 3))
 
 
+WELD = 1e-9  # base corners this close (relative to the object's extent) share their normal
+
+
+def _weld_key(s: Soup) -> np.ndarray:
+    """Each corner's base position and normal, rounded to :data:`WELD` of the soup's extent (and
+    −0 to 0): a mesh's seam vertex written twice, once rounded otherwise (1.35 0 0 and
+    1.35 −8.573e-17 0 in examples/models/torus.obj), is one vertex of the surface, whose normal
+    is summed over both sides; a one-sided sum there was a hard normal seam."""
+    p = s.p.reshape(-1, 3)
+    extent = float(np.max(np.abs(p))) if p.size else 1.0
+    q = WELD * (extent if extent > 0 else 1.0)
+    return np.concatenate([np.round(p / q), np.round(s.n.reshape(-1, 3) / WELD)], axis=1) + 0.0
+
+
 def displaced(s: Soup, v: Vertices, h: np.ndarray, scale: float, moved: np.ndarray | None = None) -> Mesh:
     """The mesh of soup ``s`` with its vertices moved to p + scale·h·n (float64; or to ``moved``,
     the GL vertex stage's float32 result), normals recomputed: each vertex's normal is the sum of
@@ -345,8 +384,7 @@ def displaced(s: Soup, v: Vertices, h: np.ndarray, scale: float, moved: np.ndarr
     face = np.cross(e1, e2)
     sign = np.where(np.einsum("ij,ij->i", face, s.n.sum(axis=1)) < 0, -1.0, 1.0)
     face = face * sign[:, None]
-    key = np.concatenate([s.p, s.n], axis=2).reshape(-1, 6)
-    _, group = np.unique(key, axis=0, return_inverse=True)
+    _, group = np.unique(_weld_key(s), axis=0, return_inverse=True)
     group = group.reshape(-1)
     acc = np.zeros((int(group.max()) + 1, 3))
     np.add.at(acc, group, np.repeat(face, 3, axis=0))
