@@ -136,10 +136,12 @@ def test_tiled_equals_untiled_bitwise(graph_name, precision):
     # One-pixel tiles for the small graph; the every-op graph is costly per tile (its ~80 ops).
     sizes = (1, 7, 64, 300) if GRAPHS[graph_name] else (20, 300)
     for tile_pixels in sizes:
-        tiled = interp.evaluate(graph, w, h, precision=precision, tile_pixels=tile_pixels)
-        for name in graph.outputs:
-            assert np.array_equal(whole[name], tiled[name], equal_nan=True), (name, tile_pixels)
-            assert whole[name].tobytes() == tiled[name].tobytes(), (name, tile_pixels)
+        # tiles on three threads (--jobs), more tiles than threads: the same bytes, in order
+        for jobs in (1, 3):
+            tiled = interp.evaluate(graph, w, h, precision=precision, tile_pixels=tile_pixels, jobs=jobs)
+            for name in graph.outputs:
+                assert np.array_equal(whole[name], tiled[name], equal_nan=True), (name, tile_pixels, jobs)
+                assert whole[name].tobytes() == tiled[name].tobytes(), (name, tile_pixels, jobs)
 
 
 def test_tiles_cover_the_image_once():

@@ -46,15 +46,16 @@ class ClusterError(Exception):
 def local_strips(graph, width: int, height: int, *, params=None, extra=None, precision: str = "f32",
                  tile_pixels: int = interp.DEFAULT_TILE,
                  progress: Callable[[int, int], None] | None = None,
-                 uv_offset: tuple[int, int] | None = None) -> Iterator[tuple[int, dict[str, np.ndarray]]]:
-    """The strips of ``graph``'s outputs rendered in this process, top to bottom; tiles are evaluated
-    one at a time, as :func:`interp.evaluate` evaluates them."""
+                 uv_offset: tuple[int, int] | None = None,
+                 jobs: int = 1) -> Iterator[tuple[int, dict[str, np.ndarray]]]:
+    """The strips of ``graph``'s outputs rendered in this process, top to bottom, from the tiles
+    :func:`interp.evaluate_tiles` yields (``jobs`` of them evaluated at once)."""
     dtype = interp.PRECISIONS[precision]
     names = list(graph.outputs)
     rows: dict[str, np.ndarray] | None = None
     for x0, y0, w, h, values in interp.evaluate_tiles(graph, width, height, precision=precision, params=params,
                                                       tile_pixels=tile_pixels, extra=extra, progress=progress,
-                                                      uv_offset=uv_offset):
+                                                      uv_offset=uv_offset, jobs=jobs):
         if x0 == 0:
             rows = {n: np.empty((h, width, v.shape[2]), dtype=dtype) for n, v in values.items()}
         for n in names:

@@ -8,6 +8,9 @@ bounded by the tile size, not the image size; per-pixel ops make a tiled render 
 """
 from __future__ import annotations
 
+import os
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
 from typing import Callable, Iterator
 
@@ -18,10 +21,9 @@ from ..ir import Graph, Node
 from ..ops.evaluate import ARG, Eval, cast, expansion
 from ..ops.evaluate import eval_node as eval_one
 from ..ops.registry import get
-from ..types import Type
 from ..passes import expand
 from ..passes.domains import ALL, plan
-from ..types import PRECISIONS
+from ..types import PRECISIONS, Type
 
 DEFAULT_TILE = 128 * 128
 
@@ -255,15 +257,16 @@ def strips(width: int, height: int, tile_pixels: int) -> list[tuple[int, int]]:
 def evaluate(graph: Graph, width: int, height: int, *, outputs: list[str] | None = None,
              precision: str = "f32", params: dict[str, tuple] | None = None,
              tile_pixels: int = DEFAULT_TILE, extra: dict[str, np.ndarray] | None = None,
-             progress: Callable[[int, int], None] | None = None) -> dict[str, np.ndarray]:
+             progress: Callable[[int, int], None] | None = None, jobs: int = 1) -> dict[str, np.ndarray]:
     """Render the named outputs (all by default) into ``(height, width, channels)`` arrays; row 0 is
-    the top of the image.  ``extra``: renderer inputs, see :func:`bake_inputs`."""
+    the top of the image.  ``extra``: renderer inputs, see :func:`bake_inputs`; ``jobs``: see
+    :func:`evaluate_tiles`."""
     dtype = PRECISIONS[precision]
     names = list(outputs or graph.outputs)
     results = {n: np.zeros((height, width, graph.nodes[graph.outputs[n]].type.width), dtype=dtype) for n in names}
     for x0, y0, w, h, values in evaluate_tiles(graph, width, height, outputs=names, precision=precision,
                                                params=params, tile_pixels=tile_pixels, extra=extra,
-                                               progress=progress):
+                                               progress=progress, jobs=jobs):
         for name, v in values.items():
             results[name][y0:y0 + h, x0:x0 + w, :] = v
     return results
@@ -287,36 +290,72 @@ def evaluate_tiles(graph: Graph, width: int, height: int, *, outputs: list[str] 
                    tile_pixels: int = DEFAULT_TILE, extra: dict[str, np.ndarray] | None = None,
                    progress: Callable[[int, int], None] | None = None,
                    rows: list[int] | None = None,
-                   uv_offset: tuple[int, int] | None = None) -> Iterator[tuple[int, int, int, int, dict[str, np.ndarray]]]:
+                   uv_offset: tuple[int, int] | None = None,
+                   jobs: int = 1) -> Iterator[tuple[int, int, int, int, dict[str, np.ndarray]]]:
     """Evaluate tile by tile, yielding ``(x0, y0, w, h, {output: (h, w, channels) array})`` as each
     tile is done, in :func:`tiles` order (rows first).  ``rows``: only the tiles whose top row is one
     of these (strips, see :func:`strips`); a tile's pixels do not depend on which others are
     evaluated.  Memory is that of one tile, whatever the image size.  ``uv_offset``: see
-    :func:`bake_inputs`."""
+    :func:`bake_inputs`.  ``jobs`` > 1 evaluates that many tiles at once on threads (numpy
+    releases the GIL in its loops), at most twice as many in flight, still yielded in order: the
+    same pixels, bit for bit."""
     dtype = PRECISIONS[precision]
     graph = expand_native(graph)
     names = list(outputs or graph.outputs)
     roots = [graph.outputs[n] for n in names]
     runner = PlanRunner(graph, roots)
-    ev = Eval(dtype, params=param_values(graph, params, dtype))
+    params_of = param_values(graph, params, dtype)
     all_tiles = list(tiles(width, height, tile_pixels))
     if rows is not None:
         wanted = set(rows)
         all_tiles = [t for t in all_tiles if t[1] in wanted]
-    outer = np.geterr()
     with np.errstate(all="ignore"):
-        uniform = runner.uniform_values(ev)
-        for t_index, (x0, y0, w, h) in enumerate(all_tiles):
-            ev.inputs = bake_inputs(x0, y0, w, h, width, height, dtype, extra, uv_offset)
+        uniform = runner.uniform_values(Eval(dtype, params=params_of))
+
+    def tile(x0: int, y0: int, w: int, h: int) -> dict[str, np.ndarray]:
+        ev = Eval(dtype, params=params_of, inputs=bake_inputs(x0, y0, w, h, width, height, dtype, extra, uv_offset))
+        with np.errstate(all="ignore"):  # (numpy's error state is per thread)
             values = runner.run(ev, w * h, uniform)
-            tile_values = {}
-            for name, nid in zip(names, roots):
-                width_c = graph.nodes[nid].type.width
-                shape = (w * h, width_c) if width_c > 1 else (w * h,)
-                v = np.broadcast_to(np.asarray(values[nid]), shape)
-                tile_values[name] = v.reshape(h, w, width_c)
-            del values
-            with np.errstate(**outer):  # the caller's own settings while it holds the tile
-                yield x0, y0, w, h, tile_values
-            if progress:
-                progress(t_index + 1, len(all_tiles))
+        out = {}
+        for name, nid in zip(names, roots):
+            width_c = graph.nodes[nid].type.width
+            shape = (w * h, width_c) if width_c > 1 else (w * h,)
+            out[name] = np.broadcast_to(np.asarray(values[nid]), shape).reshape(h, w, width_c)
+        return out
+
+    for t_index, (x0, y0, w, h, tile_values) in enumerate(_in_order(tile, all_tiles, jobs)):
+        yield x0, y0, w, h, tile_values
+        del tile_values
+        if progress:
+            progress(t_index + 1, len(all_tiles))
+
+
+def _in_order(work: Callable[..., dict], items: list[tuple], jobs: int) -> Iterator[tuple]:
+    """``(*item, work(*item))`` for each item, in order; ``jobs`` > 1: on that many threads."""
+    if jobs <= 1:
+        for item in items:
+            yield (*item, work(*item))
+        return
+    with ThreadPoolExecutor(max_workers=jobs, thread_name_prefix="texgraph-tile") as pool:
+        pending: deque = deque()
+        queue = iter(items)
+        for item in queue:
+            pending.append((item, pool.submit(work, *item)))
+            if len(pending) >= 2 * jobs:
+                break
+        while pending:
+            item, future = pending.popleft()
+            result = future.result()
+            following = next(queue, None)
+            if following is not None:
+                pending.append((following, pool.submit(work, *following)))
+            yield (*item, result)
+
+
+def default_jobs() -> int:
+    """The cores this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+

@@ -6,6 +6,7 @@ from pathlib import Path
 import click
 
 from .. import watch
+from ..backends import interp
 from ..backends.registry import BACKENDS, DEFAULT as DEFAULT_BACKEND, help_text as backend_help
 from ..commandline import (EXIT_OK, EXIT_USER, diagnosing, nothing_to_render, parse_size, progress_bar,
                            report, set_option, size_option)
@@ -114,12 +115,14 @@ def _plan(graphs: list[tuple[str, Graph]], out: str | None, out_dir: str | None,
               help="cpu: render the strips on the Dask cluster of this scheduler (tcp://HOST:PORT; docs/scale.md).")
 @click.option("--workers", type=int, default=None, metavar="N",
               help="cpu: start a local Dask cluster of N worker processes and render on it.")
+@click.option("--jobs", type=click.IntRange(min=1), default=None, metavar="N",
+              help="cpu: evaluate N tiles at once on threads  [default: this machine's cores]")
 @diagnosing
 def render(files: tuple[str, ...], out: str | None, out_dir: str | None, ext: str | None,
            outputs: tuple[str, ...], size: str, backend: str, precision: str, sets: tuple[str, ...],
            tile: int | None, bits: str | None, half: bool, view: str | None, derivatives: str,
            tiled: bool = False, udim: str | None = None, scheduler: str | None = None,
-           workers: int | None = None) -> int:
+           workers: int | None = None, jobs: int | None = None) -> int:
     """Render the outputs of FILEs to images.
 
     With -o IMAGE and one output, that output goes to IMAGE. With several outputs (and no single
@@ -144,6 +147,7 @@ def render(files: tuple[str, ...], out: str | None, out_dir: str | None, ext: st
     strips, and the files of a batch, over a Dask cluster; the images are the same, bit for bit.
     A cluster that cannot be reached or used exits with status 2.
 
+    The cpu backend evaluates --jobs tiles at once on threads (the same pixels, bit for bit).
     On a terminal, stderr shows a progress bar while the cpu backend works through its tiles.
     With --backend gl and no OpenGL context, the exit status is 2 and the message says what to
     install.
@@ -230,21 +234,22 @@ def render(files: tuple[str, ...], out: str | None, out_dir: str | None, ext: st
     renders = [(f, graph, {name: path for (name, t), path in dests.items() if t == u} if udim_tiles else dests, u)
                for f, graph, dests in plans for u in (udim_tiles or [None])]
     with cluster or contextlib.nullcontext():
-        jobs: dict[int, int] = {}
+        queued: dict[int, int] = {}
         if cluster is not None:
             for k, (f, graph, dests, u) in enumerate(renders):
                 try:
-                    jobs[k] = _queue_job(cluster, graph, w_h, precision, tile, assignments, len(files) > 1, u)
+                    queued[k] = _queue_job(cluster, graph, w_h, precision, tile, assignments, len(files) > 1, u)
                 except CompileError as e:
                     report(_placed(e.diagnostics, f))
                     failed = True
         for k, (f, graph, dests, u) in enumerate(renders):
-            if cluster is not None and k not in jobs:
+            if cluster is not None and k not in queued:
                 continue
             try:
                 _render_one(f, graph, dests, w_h, backend, precision, tile, assignments, len(files) > 1,
                             bit_depth, half, view, tiled=tiled, udim=u,
-                            source=(cluster, jobs[k]) if cluster is not None else None)
+                            source=(cluster, queued[k]) if cluster is not None else None,
+                            jobs=jobs or interp.default_jobs())
             except CompileError as e:
                 report(_placed(e.diagnostics, f))
                 failed = True
@@ -277,7 +282,7 @@ def _placed(diags: list[Diagnostic], file: str) -> list[Diagnostic]:
 def _render_one(file: str, graph: Graph, dests: dict[str, Path], size: tuple[int, int], backend: str,
                 precision: str, tile: int | None, assignments: list[Assignment], shared_sets: bool,
                 bits: int | None, half: bool, view: str | None = None, *, tiled: bool = False,
-                udim: int | None = None, source: tuple[Cluster, int] | None = None) -> None:
+                udim: int | None = None, source: tuple[Cluster, int] | None = None, jobs: int = 1) -> None:
     """Render ``graph`` and stream its outputs into ``dests`` (texgraph/io/streaming.py): strips
     from this process, from the cluster's job ``source``, or (GL) cut from the whole images."""
     values = overrides(graph, assignments, ignore_unknown=shared_sets)
@@ -293,7 +298,8 @@ def _render_one(file: str, graph: Graph, dests: dict[str, Path], size: tuple[int
         elif chosen.tiled:  # this process, tile by tile
             extra = stack.enter_context(scene_render.mesh_inputs(graph, w, h, chosen.mesh_pass))
             strips = local_strips(graph, w, h, params=values, extra=extra, precision=precision, tile_pixels=side * side,
-                                  progress=progress, uv_offset=udim_module.offset(udim) if udim is not None else None)
+                                  progress=progress, uv_offset=udim_module.offset(udim) if udim is not None else None,
+                                  jobs=jobs)
         else:  # GL renders the whole image at once
             with scene_render.mesh_inputs(graph, w, h, chosen.mesh_pass) as extra:
                 pixels = chosen.render(graph, w, h, params=values, extra=extra, precision=precision,
