@@ -267,9 +267,103 @@ def run_parallax(with_plot: bool) -> str:
     ])
 
 
+# ================================================================ self-shadowing
+# The POM wall above (adaptive 4–32 steps) with parallax_shadow toward its light, hard and soft,
+# at fixed step counts and adaptive.  The error is that of the shadow factor over the wall's
+# pixels against the same formula marched in float64 from the exact intersection q* on the map's
+# level 0 (SHADOW_REF steps), so it holds both the march's and the view's error, and the blur of
+# the level the lookups read.
+S_BEGIN, S_END = "<!-- benchmarks/relief.py shadow: begin -->", "<!-- benchmarks/relief.py shadow: end -->"
+S_VIEWS = {"45°": 45.0, "70°": 70.0}
+S_LIGHT = np.array([0.7, 0.5, 0.5])  # toward the light (the scenes' directional (-0.7, -0.5, -0.5))
+S_PENUMBRA = 0.25
+SHADOW_REF = 2048
+S_VARIANTS = {"no shadow": None}
+for _mode in ("hard", "soft"):
+    for _n in (4, 16, 64):
+        S_VARIANTS[f"{_mode} {_n}"] = f"mode: {_mode}, min_steps: {_n}, max_steps: {_n}"
+    S_VARIANTS[f"{_mode} adaptive 4–32"] = f"mode: {_mode}"
+
+
+def shadow_source(view_deg: float, settings: str | None) -> str:
+    """The POM wall of :func:`parallax_source`, its shadow factor an output and, unless
+    ``settings`` is None, its material's ``shadow`` channel."""
+    src = parallax_source(view_deg, "min_steps: 4, max_steps: 32")
+    if settings is None:
+        return src + "output sh: float = 1\n"
+    shadow = f"parallax_shadow(hm, q, {P_SCALE}, {settings})"
+    return (src.replace("roughness: 0.6,", f"roughness: 0.6, shadow: {shadow},")
+            + f"output sh: float = {shadow}\n")
+
+
+def shadow_reference(start: np.ndarray, mode: str) -> np.ndarray:
+    """The shadow factor at the points ``start`` (uv) by the docs' formula, in float64 on level 0."""
+    from texgraph import textures
+
+    img = textures.load(str(HEIGHT_MAP), "2d", data=True).base[0, :, :, 0].astype(np.float64)
+    lt = S_LIGHT / np.linalg.norm(S_LIGHT)  # the wall's frame is the world's: T = x, B = y, N = z
+    h0 = np.clip(_bilinear(img, start), 0, 1)
+    run = (P_SCALE * lt[:2] / max(lt[2], 1 / 64))[None, :] * (1 - h0)[:, None]
+    occ = np.zeros(len(start))
+    for j in range(1, SHADOW_REF):
+        t = j / SHADOW_REF
+        h = np.clip(_bilinear(img, start + run * t), 0, 1)
+        z = h0 + (1 - h0) * t
+        s = (h > z).astype(float) if mode == "hard" else np.clip((h - z) * (1 - t) / S_PENUMBRA, 0, 1)
+        occ = np.maximum(occ, s)
+    return 1 - occ
+
+
+def measure_shadow() -> list[list[str]]:
+    rows = []
+    for view, deg in S_VIEWS.items():
+        graphs = {k: compile_text(shadow_source(deg, s), "shadow_bench.tg").graph for k, s in S_VARIANTS.items()}
+        base = interp.evaluate(graphs["no shadow"], PW, PH, precision="f64")
+        wall = np.linalg.norm(base["vt"], axis=-1) > 0
+        q_star = reference(base["start"][wall], base["vt"][wall])
+        refs = {m: shadow_reference(q_star, m) for m in ("hard", "soft")}
+        cpu_t = {k: median_time(lambda g=g: interp.evaluate(g, PW, PH, outputs=["color"]), CPU_RUNS,
+                                clock=time.process_time) for k, g in graphs.items()}
+        gl_t = dict(zip(graphs, gl_times_at(list(graphs.values()), PW, PH)))
+        for k, g in graphs.items():
+            errs = []
+            if S_VARIANTS[k] is None:
+                errs = ["—"] * 4
+            else:
+                for out in (interp.evaluate(g, PW, PH, outputs=["sh"])["sh"], gl.render(g, PW, PH)["sh"]):
+                    d = out[..., 0][wall] - refs[k.split()[0]]
+                    errs += [f"{np.sqrt(np.mean(d * d)):.3f}", f"{np.abs(d).max():.2f}"]
+            rows.append([view, k, *errs, ms(cpu_t[k]), ms(gl_t[k])])
+    return rows
+
+
+def run_shadow() -> str:
+    header = ["view", "shadow", "cpu f32 rmse", "cpu f32 max", "gl rmse", "gl max", "cpu frame", "gl frame"]
+    lt = S_LIGHT / np.linalg.norm(S_LIGHT)
+    return "\n".join([
+        S_BEGIN,
+        f"`benchmarks/relief.py --shadow`, {PW}×{PH}, the POM wall above (4–32 steps) lit at "
+        f"{np.degrees(np.arccos(lt[2])):.0f}° from its normal; error of the shadow factor (0 to 1) over the wall "
+        f"against the same formula marched in float64 from the exact intersection on level 0 ({SHADOW_REF} steps, "
+        f"penumbra {S_PENUMBRA}); frames are the shaded image.",
+        "",
+        table(header, measure_shadow()),
+        "",
+        f"GL: {gl.renderer()}.",
+        S_END,
+    ])
+
+
 if __name__ == "__main__":
     args = sys.argv[1:]
-    if "--parallax" in args:
+    if "--shadow" in args:
+        s = run_shadow()
+        if "--write" in args:
+            write(s, S_BEGIN, S_END)
+            print(f"wrote {OUT.relative_to(ROOT)}")
+        else:
+            emit(s)
+    elif "--parallax" in args:
         s = run_parallax("--write" in args)
         if "--write" in args:
             write(s, P_BEGIN, P_END)
