@@ -345,18 +345,24 @@ def _march(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
     return result
 
 
-def _march_glsl(g, node, args):
-    """The native lowering: one loop of constant bound (``glsl/relief.glsl``) that returns at the
-    first step at or below the surface, the expansion's operations in its order."""
+def _march_call(g, node, args, helper: str, rest: str) -> str:
+    """A call of a march's GLSL loop ``helper``: the height map, its level count, the uv and its
+    footprint, the sampler's literals (as ``_sample_height`` reads), then ``rest``."""
     ref = node.attr("tex")
     tex = ref.texture
-    fn = g.helper("parallax_march", user="parallax_march")
+    fn = g.helper(helper, user=node.op)
     channels = tex.channels
     border = (0.0, 0.0, 0.0, 0.0)[:channels] + (0.0, 0.0, 0.0, 1.0)[channels:]
     lit = texglsl.literals(textures.Sampler(node.attr("filter"), node.attr("mip"), node.attr("wrap"), 1, border), "2d")
     return (f"{fn}({g.texture_name(ref.name)}, {tex.level_count}, {args['uv']}, {args['ddx']}, {args['ddy']}, "
-            f"{lit['wrap']}, {lit['filter']}, {lit['mip']}, {lit['border']}, {args['shift']}, {args['steps']}, "
-            f"{node.attr('max_steps')}, {'true' if node.attr('mode') == 'pom' else 'false'})")
+            f"{lit['wrap']}, {lit['filter']}, {lit['mip']}, {lit['border']}, {rest})")
+
+
+def _march_glsl(g, node, args):
+    """The native lowering: one loop of constant bound (``glsl/relief.glsl``) that returns at the
+    first step at or below the surface, the expansion's operations in its order."""
+    return _march_call(g, node, args, "parallax_march", f"{args['shift']}, {args['steps']}, {node.attr('max_steps')}, "
+                                                        f"{'true' if node.attr('mode') == 'pom' else 'false'}")
 
 
 _SAMPLING = ("wrap: enum(repeat|mirror|clamp|border) = repeat, "
@@ -502,16 +508,9 @@ def _shadow_march(b: NodeBuilder, node: Node, args: tuple[int, ...]) -> int:
 def _shadow_march_glsl(g, node, args):
     """The native lowering: one loop of constant bound (``glsl/relief.glsl``) that ends once the
     occlusion reaches 1 or the steps run out, the expansion's operations in its order."""
-    ref = node.attr("tex")
-    tex = ref.texture
-    fn = g.helper("parallax_shadow_march", user="parallax_shadow_march")
-    channels = tex.channels
-    border = (0.0, 0.0, 0.0, 0.0)[:channels] + (0.0, 0.0, 0.0, 1.0)[channels:]
-    lit = texglsl.literals(textures.Sampler(node.attr("filter"), node.attr("mip"), node.attr("wrap"), 1, border), "2d")
-    return (f"{fn}({g.texture_name(ref.name)}, {tex.level_count}, {args['uv']}, {args['ddx']}, {args['ddy']}, "
-            f"{lit['wrap']}, {lit['filter']}, {lit['mip']}, {lit['border']}, {args['run']}, {args['height']}, "
-            f"{args['steps']}, {args['penumbra']}, {node.attr('max_steps')}, "
-            f"{'true' if node.attr('mode') == 'hard' else 'false'})")
+    return _march_call(g, node, args, "parallax_shadow_march",
+                       f"{args['run']}, {args['height']}, {args['steps']}, {args['penumbra']}, "
+                       f"{node.attr('max_steps')}, {'true' if node.attr('mode') == 'hard' else 'false'}")
 
 
 composite("parallax_shadow_march",
