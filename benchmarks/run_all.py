@@ -28,9 +28,10 @@ OUT = ROOT / "docs" / "performance.md"
 HAND_WRITTEN = """## Large bakes: memory and clusters
 
 `texgraph render` streams its images a strip of tiles at a time, so peak memory no longer grows
-with the image (rock.tg, every output: 103 MiB at 1024², 117 MiB at 2048², where whole-image
-writes took 174 / 438 MiB and 5,718 MiB at 8192²). The measurements, the memory target, UDIM
-bakes and rendering on a Dask cluster are in [docs/scale.md](scale.md) (`benchmarks/scale.py`).
+with the image (rock.tg, every output: 103 MiB at 1024² and **314 MiB at 16384²**, within the
+target of 1.5 × 103 + 256 = 411 MiB; whole-image writes took 174 MiB at 1024² and 5,718 MiB at
+8192²). The measurements, UDIM bakes, graphs of 10,000 and 50,000 nodes on GL, and rendering on a
+Dask cluster are in [docs/scale.md](scale.md) (`benchmarks/scale.py`, `benchmarks/scaling.py --gl`).
 """
 
 
