@@ -134,7 +134,10 @@ def moved_rounding(s: Site, own: np.ndarray) -> np.ndarray:
         moved = moved | (d.any(axis=-1) if t.width > 1 and d.ndim >= 1 else d)
     if s.node.type.width > 1 and moved.ndim >= 1:
         moved = moved[..., None]
-    return np.where(moved & (np.asarray(own) == 0), 2 * EPS * np.abs(s.out), own)
+    # Each side within ½ulp ≤ EPS·|out| of its own exact value, and the interpreter's exactly on
+    # it where its result is exact: 2 EPS·|out|, or EPS·|out| there.
+    ulps = np.where(np.asarray(s.exact) == s.out, 1.0, 2.0)
+    return np.where(moved & (np.asarray(own) == 0), ulps * EPS * np.abs(s.out), own)
 
 
 def div_error(s: Site):
@@ -321,14 +324,22 @@ def mul_error(s: Site):
     # correctly rounded multiply, and an fma, give it exactly.  Calibrated, none either where no
     # fusion or reordering is possible on a renderer measured to round × correctly.
     if not mul_may_move(s):
-        return moved_rounding(s, np.zeros(())), None
-    if s.precision.reassociates and _fed_by(s, {"mul", "div"}):
+        own = moved_rounding(s, np.zeros(()))
+    else:
         # Reassociated, (x·a)·b is computed as x·(a·b) (Mesa folds constant factors together):
-        # another product, whose partial product rounds in another place, so that the written one
-        # being exact says nothing of it.  ½ulp of the result, and the partial product's ½ulp,
-        # relative, which is as much of the result: 2 EPS·|out|, at least the 1 ulp measured.
-        return 2 * EPS * np.abs(s.out), None
-    return moved_rounding(s, np.where(s.exact == s.out, 0.0, 1.5 * EPS * np.abs(s.out))), None
+        # another product, so that the written one being exact says nothing of it.
+        exact = (s.exact == s.out) & ~(s.precision.reassociates and _fed_by(s, {"mul", "div"}))
+        own = moved_rounding(s, np.where(exact, 0.0, 1.5 * EPS * np.abs(s.out)))
+    # A scale by a power of two is exact whatever the other factor, on either side and in any
+    # order: nothing to round, even where that factor differs between the backends.
+    scaled = (_power_of_two(s.args[0]) | _power_of_two(s.args[1])) & (s.exact == s.out)
+    return np.where(scaled, 0.0, own), None
+
+
+def _power_of_two(x: np.ndarray) -> np.ndarray:
+    """Where ``x`` is ±2^k (a scale that every float32 product takes exactly, short of the range's ends)."""
+    m, _ = np.frexp(np.asarray(x, dtype=np.float64))
+    return np.abs(m) == 0.5
 
 
 def exact_result(s: Site):
