@@ -133,7 +133,7 @@ def test_faded_octaves_are_computed_on_no_pixel(monkeypatch):
     assert all(a >= b for a, b in zip(sizes, sizes[1:]))  # each octave on fewer pixels
     monkeypatch.setattr(interp, "plan", lambda graph, roots: domains.Plan(*domains.schedule(graph, roots)))
     sizes.clear()
-    everywhere = interp.evaluate(g, 32, 32)["o"]
+    everywhere = interp.evaluate(compile_text(src, "f.tg").graph, 32, 32)["o"]  # (a new graph: planned anew)
     assert sum(sizes) == 8 * 32 * 32
     assert np.array_equal(masked, everywhere)
 

@@ -134,10 +134,11 @@ def test_tiled_equals_untiled_bitwise(graph_name, precision):
     w, h = 37, 23  # odd sizes: partial tiles on both edges
     whole = interp.evaluate(graph, w, h, precision=precision, tile_pixels=w * h)
     # One-pixel tiles for the small graph; the every-op graph is costly per tile (its ~80 ops).
-    sizes = (1, 7, 64, 300) if GRAPHS[graph_name] else (20, 300)
+    sizes = (1, 7, 64, 300) if GRAPHS[graph_name] else (97, 300)
     for tile_pixels in sizes:
-        # tiles on three threads (--jobs), more tiles than threads: the same bytes, in order
-        for jobs in (1, 3):
+        # tiles on three threads (--jobs), more tiles than threads: the same bytes, in order (at
+        # the largest size: a thread per tiny tile costs more than the tile)
+        for jobs in (1, 3) if tile_pixels == sizes[-1] else (1,):
             tiled = interp.evaluate(graph, w, h, precision=precision, tile_pixels=tile_pixels, jobs=jobs)
             for name in graph.outputs:
                 assert np.array_equal(whole[name], tiled[name], equal_nan=True), (name, tile_pixels, jobs)

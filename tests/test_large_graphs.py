@@ -1,10 +1,12 @@
 """Graphs of any size on every backend (docs/scale.md, "Graphs of any size").
 
 Generated graphs of 10,000 nodes (a chain of lets, a wide sum of independent terms, expressions
-nested to the parser's limit) render on the interpreter and on GL and cross-check; graphs of
-50,000 nodes compile to GLSL that glslangValidator accepts on every target and render on the
-interpreter.  (50,000 nodes on GL: benchmarks/scaling.py --gl; llvmpipe's code generator takes
-about a minute on one straight-line block of that size, longer than this suite should.)  Past the
+nested to the parser's limit) render on the interpreter and on GL and cross-check; a chain of
+50,000 nodes (written as fns calling fns, which the parser reads in a moment) compiles to GLSL
+that glslangValidator accepts on every target and renders on the interpreter.  (All three shapes
+at 50,000 nodes written out, on GL too: benchmarks/scaling.py --gl, which takes minutes: parsing
+each is 5-10 s, and llvmpipe's code generator takes from half a minute to ten on one
+straight-line block of that size.)  Past the
 nesting limits the parser gives a diagnostic (tests/test_errors.py).
 """
 from __future__ import annotations
@@ -57,7 +59,22 @@ def deep(nodes: int) -> str:
     return "\n".join(lines) + f"\noutput o: float = d{lets}\n"
 
 
-SHAPES = {"chain": chain, "wide": wide, "deep": deep}
+def fn_chain(nodes: int) -> str:
+    """A chain as long as ``chain(nodes)`` from a short source: fns each calling the one below ten
+    times (s0 is two nodes, s_k 2·10^k), so the parser's share of the compile is small."""
+    src = "fn s0(x: float) -> float {\n    return x * 0.9999 + 0.0001\n}\n"
+    top = 0
+    while 2 * 10 ** (top + 1) <= nodes:
+        top += 1
+        src += f"fn s{top}(x: float) -> float {{\n    return {'s%d(' % (top - 1) * 10}x{')' * 10}\n}}\n"
+    calls, left = [], nodes
+    for k in range(top, -1, -1):
+        calls += [f"s{k}"] * (left // (2 * 10 ** k))
+        left %= 2 * 10 ** k
+    return src + f"output o: float = {'('.join(calls)}(uv.x{')' * len(calls)}\n"
+
+
+SHAPES = {"chain": chain, "wide": wide, "deep": deep, "fn chain": fn_chain}
 
 
 @lru_cache(maxsize=None)
@@ -69,7 +86,7 @@ def node_count(graph) -> int:
     return sum(n.op not in ("const", "input", "param") for n in graph.nodes)
 
 
-@pytest.mark.parametrize("shape", SHAPES)
+@pytest.mark.parametrize("shape", ["chain", "wide", "deep"])
 def test_ten_thousand_nodes_render_and_cross_check_on_both_backends(gl_context, shape):
     graph = compiled(shape, 10_000)
     assert node_count(graph) >= 9_000
@@ -78,7 +95,7 @@ def test_ten_thousand_nodes_render_and_cross_check_on_both_backends(gl_context, 
     validate_glsl(graph)
 
 
-@pytest.mark.parametrize("shape", SHAPES)
+@pytest.mark.parametrize("shape", ["fn chain"])  # the other shapes at 50,000: benchmarks/scaling.py --gl
 def test_fifty_thousand_nodes_compile_to_valid_glsl_and_render_on_the_interpreter(shape):
     graph = compiled(shape, 50_000)
     assert node_count(graph) >= 45_000

@@ -239,7 +239,7 @@ def test_random_graphs_are_finite_and_agree(prog, params, gl_context):
     check_program(prog.text(), params)
 
 
-@PROFILE
+@settings(PROFILE, max_examples=max(10, PROFILE.max_examples // 4))  # the main property test covers the ops
 @given(prog=programs(), params=param_values())
 def test_random_graphs_agree_with_variables_reused(prog, params, gl_context):
     """The GLSL of large functions reuses dead variables (glsl.REUSE_AFTER): every random graph

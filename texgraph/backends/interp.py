@@ -9,6 +9,7 @@ bounded by the tile size, not the image size; per-pixel ops make a tiled render 
 from __future__ import annotations
 
 import os
+import weakref
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
@@ -300,10 +301,9 @@ def evaluate_tiles(graph: Graph, width: int, height: int, *, outputs: list[str] 
     releases the GIL in its loops), at most twice as many in flight, still yielded in order: the
     same pixels, bit for bit."""
     dtype = PRECISIONS[precision]
-    graph = expand_native(graph)
     names = list(outputs or graph.outputs)
-    roots = [graph.outputs[n] for n in names]
-    runner = PlanRunner(graph, roots)
+    graph, runner = prepared(graph, names)
+    roots = runner.roots
     params_of = param_values(graph, params, dtype)
     all_tiles = list(tiles(width, height, tile_pixels))
     if rows is not None:
@@ -328,6 +328,28 @@ def evaluate_tiles(graph: Graph, width: int, height: int, *, outputs: list[str] 
         del tile_values
         if progress:
             progress(t_index + 1, len(all_tiles))
+
+
+# Per graph (while it lives), its expansion and the plan of each set of outputs asked for: a
+# graph rendered again (a crosscheck, the preview, a benchmark's frames) is expanded and planned
+# once.  The key holds what a caller could still change on a graph it built: nodes are only ever
+# appended, and outputs may be reassigned.
+_PREPARED: dict[int, tuple[weakref.ref, dict]] = {}
+
+
+def prepared(graph: Graph, names: list[str]) -> tuple[Graph, PlanRunner]:
+    """``graph``'s expansion (:func:`expand_native`) and the runner of the outputs ``names``."""
+    entry = _PREPARED.get(id(graph))
+    if entry is None or entry[0]() is not graph:
+        for key in [k for k, (ref, _) in _PREPARED.items() if ref() is None]:  # graphs gone
+            del _PREPARED[key]
+        entry = _PREPARED[id(graph)] = (weakref.ref(graph), {})
+    cache = entry[1]
+    want = (len(graph.nodes), tuple(sorted(graph.outputs.items())), tuple(names))
+    if want not in cache:
+        expanded = expand_native(graph)
+        cache[want] = expanded, PlanRunner(expanded, [expanded.outputs[n] for n in names])
+    return cache[want]
 
 
 def _in_order(work: Callable[..., dict], items: list[tuple], jobs: int) -> Iterator[tuple]:
