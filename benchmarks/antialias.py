@@ -57,6 +57,14 @@ def gl_frame(g, n: int, params=None) -> np.ndarray:
     return downsample(gl.render(g, SIZE * n, SIZE * n, params=params)["o"], n)
 
 
+def gl_frame_time(g, n: int, runs: int, params=None) -> float:
+    """GL's time per frame: the median of ``runs`` draws of the linked program at n² times the
+    pixels (``gl.Prepared.draw``, which waits for the frame), as docs/performance.md times frames;
+    the link and the read-back, which every setting pays once alike, are outside it."""
+    with gl.Prepared(g, SIZE * n, SIZE * n, params=params) as frame:
+        return median_time(frame.draw, runs, warmup=2)
+
+
 def rmse(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.sqrt(np.mean((a - b) ** 2)))
 
@@ -79,7 +87,7 @@ def run() -> str:
             img = cpu_frame(g, n)
             img_gl = gl_frame(g, n)
             cpu_t = median_time(lambda g=g, n=n: cpu_frame(g, n), 3, warmup=0, clock=time.process_time)
-            gl_t = median_time(lambda g=g, n=n: gl_frame(g, n), 3)
+            gl_t = gl_frame_time(g, n, 9)
             base_cpu, base_gl = base_cpu or cpu_t, base_gl or gl_t
             err = rmse(img, ref)
             rows.append([name, label, f"{err:.4f}", f"{rmse(img_gl, ref):.4f}", f"{cpu_t * 1e3:.0f}",
@@ -92,7 +100,7 @@ def run() -> str:
     horizon = []
     for label, g in (("fixed 8 octaves", gp), ("octaves faded (filter: box)", gb)):
         cpu_t = median_time(lambda g=g: cpu_frame(g, 1, params=band), 5, warmup=1, clock=time.process_time)
-        gl_t = median_time(lambda g=g: gl_frame(g, 1, params=band), 5)
+        gl_t = gl_frame_time(g, 1, 21, params=band)
         horizon.append([label, f"{rmse(cpu_frame(g, 1, params=band), ref_band):.4f}", f"{cpu_t * 1e3:.1f}",
                         f"{gl_t * 1e3:.1f}"])
     cpu_ratio = float(horizon[0][2]) / float(horizon[1][2])
@@ -207,9 +215,10 @@ def _doc(rows, refs, horizon, cpu_ratio, gl_ratio, plot) -> str:
         table(["pattern", "n", f"RMSE change from {REF_N[0]}×{REF_N[0]}", "time"], refs),
         "",
         "**Errors** are RMSE over all pixels against the reference, for the interpreter (float32) and GL.",
-        "**Time** is one frame, median of 3: the interpreter in float32 (CPU time), and GL `gl.render`",
-        "end to end (link, draw at n² times the pixels, read back; wall). Supersampled rows render",
-        "n×n as many pixels and average them. Ratios divide by the point row of the same pattern and run.",
+        "**Time** is one frame: the interpreter in float32 (CPU time, median of 3), and GL's draw of the",
+        "linked program (wall, median of 9, `gl.Prepared.draw`: the link and the read-back are paid once",
+        "alike by every setting and left out). Supersampled rows render n×n as many pixels and average",
+        "them. Ratios divide by the point row of the same pattern and run.",
         "",
         table(["pattern", "setting", "RMSE cpu", "RMSE gl", "cpu ms", "gl ms", "cpu × point", "gl × point"], rows),
         "",
@@ -223,12 +232,12 @@ def _doc(rows, refs, horizon, cpu_ratio, gl_ratio, plot) -> str:
         "",
         "**fBm at the horizon** (the top quarter of the rows, v from 0.75 to 1, where a pixel spans",
         "many lattice cells): 8 fixed octaves against the faded ones, against the same float64",
-        f"reference at {REF_N[-1]}×{REF_N[-1]}; median of 5.",
+        f"reference at {REF_N[-1]}×{REF_N[-1]}; CPU median of 5, GL draws median of 21.",
         "",
         table(["fBm", "RMSE", "cpu ms", "gl ms"], horizon),
         "",
         f"Octave clamping is **{cpu_ratio:.1f}×** faster on the interpreter and **{gl_ratio:.1f}×** on GL "
-        "(llvmpipe; GL's time includes the link and read-back that both pay alike).",
+        "(llvmpipe, the draw alone).",
         "",
         "**Where the defaults sit.** Point sampling (the default, unchanged) is the cheapest point of",
         "each front and the least accurate. Where `filter: box` falls on the supersampling front:",
