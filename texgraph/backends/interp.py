@@ -8,7 +8,6 @@ bounded by the tile size, not the image size; per-pixel ops make a tiled render 
 """
 from __future__ import annotations
 
-import os
 import weakref
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
@@ -372,12 +371,4 @@ def _in_order(work: Callable[..., dict], items: list[tuple], jobs: int) -> Itera
             if following is not None:
                 pending.append((following, pool.submit(work, *following)))
             yield (*item, result)
-
-
-def default_jobs() -> int:
-    """The cores this process may run on."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not Linux
-        return max(1, os.cpu_count() or 1)
 

@@ -6,7 +6,6 @@ from pathlib import Path
 import click
 
 from .. import watch
-from ..backends import interp
 from ..backends.registry import BACKENDS, DEFAULT as DEFAULT_BACKEND, help_text as backend_help
 from ..commandline import (EXIT_OK, EXIT_USER, diagnosing, nothing_to_render, parse_size, progress_bar,
                            report, set_option, size_option)
@@ -115,14 +114,15 @@ def _plan(graphs: list[tuple[str, Graph]], out: str | None, out_dir: str | None,
               help="cpu: render the strips on the Dask cluster of this scheduler (tcp://HOST:PORT; docs/scale.md).")
 @click.option("--workers", type=int, default=None, metavar="N",
               help="cpu: start a local Dask cluster of N worker processes and render on it.")
-@click.option("--jobs", type=click.IntRange(min=1), default=None, metavar="N",
-              help="cpu: evaluate N tiles at once on threads  [default: this machine's cores]")
+@click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True, metavar="N",
+              help="cpu: evaluate N tiles at once on threads (the interpreter's per-op Python work "
+                   "holds the GIL: with large --tile sizes only; --workers runs processes)")
 @diagnosing
 def render(files: tuple[str, ...], out: str | None, out_dir: str | None, ext: str | None,
            outputs: tuple[str, ...], size: str, backend: str, precision: str, sets: tuple[str, ...],
            tile: int | None, bits: str | None, half: bool, view: str | None, derivatives: str,
            tiled: bool = False, udim: str | None = None, scheduler: str | None = None,
-           workers: int | None = None, jobs: int | None = None) -> int:
+           workers: int | None = None, jobs: int = 1) -> int:
     """Render the outputs of FILEs to images.
 
     With -o IMAGE and one output, that output goes to IMAGE. With several outputs (and no single
@@ -249,7 +249,7 @@ def render(files: tuple[str, ...], out: str | None, out_dir: str | None, ext: st
                 _render_one(f, graph, dests, w_h, backend, precision, tile, assignments, len(files) > 1,
                             bit_depth, half, view, tiled=tiled, udim=u,
                             source=(cluster, queued[k]) if cluster is not None else None,
-                            jobs=jobs or interp.default_jobs())
+                            jobs=jobs)
             except CompileError as e:
                 report(_placed(e.diagnostics, f))
                 failed = True
