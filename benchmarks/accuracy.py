@@ -28,10 +28,9 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from common import ROOT, machine_facts, median_time, table
+from common import ROOT, ShaderFrame, machine_facts, median_time, table
 
 from texgraph.backends import gl as gl_backend
-from texgraph.backends.gl import VERTEX
 from texgraph.io import color
 from texgraph.textures import Sampler, Texture, glsl, load, sample
 from texgraph.backends import gltextures as texgl
@@ -112,37 +111,23 @@ def fragment(setting: Setting) -> str:
                            vh=repr(V_H), k=repr(K), call=call)
 
 
-class GlFrame:
-    """One setting's frame on GL: the program, the uploaded texture, the target."""
+class GlFrame(ShaderFrame):
+    """One setting's frame on GL: the program, the uploaded texture (released with it), the target."""
 
     def __init__(self, tex: Texture, setting: Setting) -> None:
-        self.ctx = ctx = gl_backend.context()
+        ctx = gl_backend.context()
         self.channels = tex.channels
-        self.program = ctx.program(vertex_shader=VERTEX, fragment_shader=fragment(setting))
-        self.vao = ctx.vertex_array(self.program, [])
         self.tex = texgl.upload(ctx, tex)
         if setting.hardware:
             texgl.apply_sampler(self.tex, "2d", setting.sampler)
-        if "tg_levels" in self.program:
-            self.program["tg_levels"].value = tex.level_count
-        self.target = ctx.texture((SIZE, SIZE), 4, dtype="f4")
-        self.fbo = ctx.framebuffer(color_attachments=[self.target])
-
-    def draw(self) -> None:
-        self.tex.use(0)
-        self.fbo.use()
-        self.ctx.viewport = (0, 0, SIZE, SIZE)
-        self.vao.render(mode=self.ctx.TRIANGLES, vertices=3)
-        self.ctx.finish()
+        super().__init__(ctx, fragment(setting), SIZE, {"tg_tex": self.tex}, {"tg_levels": tex.level_count})
 
     def image(self) -> np.ndarray:
-        self.draw()
-        out = np.frombuffer(self.fbo.read(components=4, dtype="f4"), dtype=np.float32)
-        return out.reshape(SIZE, SIZE, 4)[..., :self.channels].astype(np.float64)
+        return self.rgba()[..., :self.channels].astype(np.float64)
 
     def release(self) -> None:
-        for o in (self.fbo, self.target, self.tex, self.vao, self.program):
-            o.release()
+        super().release()
+        self.tex.release()
 
 
 # ---- the reference

@@ -18,7 +18,7 @@ import os
 import time
 
 import numpy as np
-from common import emit, median_time, ms, table
+from common import ShaderFrame, emit, interleaved, median_time, ms, table
 
 from texgraph.backends import gl, interp
 from texgraph.backends.glsl import generate
@@ -91,36 +91,6 @@ HAND_WRITTEN_IN_PLACE = HAND_WRITTEN.replace(
 assert HAND_WRITTEN_IN_PLACE != HAND_WRITTEN
 
 
-class Shader:
-    """A fragment shader drawn over the whole target, with its link and first-draw times."""
-
-    def __init__(self, ctx, code: str, fbo):
-        self.ctx, self.fbo = ctx, fbo
-        t0 = time.perf_counter()
-        self.program = ctx.program(vertex_shader=gl.VERTEX, fragment_shader=code)
-        self.link = time.perf_counter() - t0
-        self.program["tg_resolution"].value = (float(SIZE), float(SIZE))
-        self.vao = ctx.vertex_array(self.program, [])
-        t0 = time.perf_counter()
-        self.draw()
-        self.first_draw = time.perf_counter() - t0
-
-    def draw(self) -> None:
-        self.fbo.use()
-        self.ctx.viewport = (0, 0, SIZE, SIZE)
-        self.vao.render(mode=self.ctx.TRIANGLES, vertices=3)
-        self.ctx.finish()
-
-    def image(self) -> np.ndarray:
-        self.draw()
-        raw = np.frombuffer(self.fbo.read(components=4, dtype="f4"), dtype=np.float32)
-        return raw.reshape(SIZE, SIZE, 4)[::-1, :, 0]
-
-    def release(self) -> None:
-        self.vao.release()
-        self.program.release()
-
-
 def _loop_remark(slowdown: float) -> str:
     if slowdown > 1.1:
         return ", so on this renderer the ratio depends on how the hand-written loop is written"
@@ -135,17 +105,6 @@ def _agreement(shader_diff: float, interp_diff: float) -> str:
             f"shader's image and the float32 interpreter's {how(interp_diff)}.")
 
 
-def interleaved(shaders: list[Shader], runs: int) -> list[float]:
-    """Median draw+finish time of each shader, alternating them so drift hits both alike."""
-    times: list[list[float]] = [[] for _ in shaders]
-    for _ in range(runs):
-        for s, out in zip(shaders, times):
-            t0 = time.perf_counter()
-            s.draw()
-            out.append(time.perf_counter() - t0)
-    return [float(np.median(t)) for t in times]
-
-
 def run() -> str:
     graph = compile_text(SOURCE, "fbm.tg").graph
     cpu = {p: median_time(lambda p=p: interp.evaluate(graph, SIZE, SIZE, precision=p), INTERP_RUNS, warmup=0,
@@ -155,16 +114,17 @@ def run() -> str:
 
     ctx = gl.context()
     renderer = gl.renderer()
-    target = ctx.texture((SIZE, SIZE), 4, dtype="f4")
-    fbo = ctx.framebuffer(color_attachments=[target])
-    generated = Shader(ctx, generate(graph, "glsl330", standalone=True).code, fbo)
-    hand = Shader(ctx, HAND_WRITTEN, fbo)
-    in_place = Shader(ctx, HAND_WRITTEN_IN_PLACE, fbo)
-    default = Shader(ctx, generate(compile_text(DEFAULT_SOURCE, "fbm.tg").graph, "glsl330", standalone=True).code, fbo)
+    generated = ShaderFrame(ctx, generate(graph, "glsl330", standalone=True).code, SIZE)
+    hand = ShaderFrame(ctx, HAND_WRITTEN, SIZE)
+    in_place = ShaderFrame(ctx, HAND_WRITTEN_IN_PLACE, SIZE)
+    default = ShaderFrame(ctx, generate(compile_text(DEFAULT_SOURCE, "fbm.tg").graph, "glsl330", standalone=True).code, SIZE)
     shaders = [generated, hand, in_place, default]
+
+    def image(s: ShaderFrame) -> np.ndarray:
+        return s.rgba()[::-1, :, 0]  # top row first, as the interpreter's
     try:
-        gen_img = generated.image()
-        shader_diff = max(float(np.max(np.abs(gen_img - s.image()))) for s in shaders[1:3])
+        gen_img = image(generated)
+        shader_diff = max(float(np.max(np.abs(gen_img - image(s)))) for s in shaders[1:3])
         if not shader_diff <= SAME_IMAGE:
             raise SystemExit(f"a hand-written shader computes another image (max diff {shader_diff:g})")
         interp_diff = float(np.max(np.abs(gen_img - reference)))
@@ -173,8 +133,6 @@ def run() -> str:
     finally:
         for s in shaders:
             s.release()
-        fbo.release()
-        target.release()
 
     ratio = gen_t / hand_t
     mpix = SIZE * SIZE / 1e6

@@ -38,7 +38,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from common import ROOT, emit, ms, table
+from common import ROOT, ShaderFrame, emit, interleaved, ms, table
 
 from texgraph.backends import gl
 from texgraph.backends.glsl import generate
@@ -237,43 +237,6 @@ def tg_fbm_same_main(graph) -> str:
 
 
 # ----------------------------------------------------------------------------------- drawing
-class Drawn:
-    """A fragment shader drawn over a SIZE² float target (its own program, target and textures)."""
-
-    def __init__(self, ctx, code: str, textures: dict[str, object] | None = None, uniforms=None):
-        self.ctx = ctx
-        self.program = ctx.program(vertex_shader=gl.VERTEX, fragment_shader=code)
-        for name, value in {"tg_resolution": (float(SIZE), float(SIZE)), **(uniforms or {})}.items():
-            if name in self.program:
-                self.program[name].value = value
-        self.textures = []
-        for unit, (name, tex) in enumerate((textures or {}).items()):
-            tex.use(unit)
-            self.textures.append((unit, tex))
-            if name in self.program:
-                self.program[name].value = unit
-        self.vao = ctx.vertex_array(self.program, [])
-        self.target = ctx.texture((SIZE, SIZE), 4, dtype="f4")
-        self.fbo = ctx.framebuffer(color_attachments=[self.target])
-        self.draw()  # the driver compiles the shader at its first draw
-
-    def draw(self) -> None:
-        for unit, tex in self.textures:
-            tex.use(unit)
-        self.fbo.use()
-        self.ctx.viewport = (0, 0, SIZE, SIZE)
-        self.vao.render(mode=self.ctx.TRIANGLES, vertices=3)
-        self.ctx.finish()
-
-    def image(self) -> np.ndarray:
-        self.draw()
-        return np.frombuffer(self.fbo.read(components=4, dtype="f4"), dtype=np.float32).reshape(SIZE, SIZE, 4)
-
-    def release(self) -> None:
-        for obj in (self.fbo, self.target, self.vao, self.program):
-            obj.release()
-
-
 class Prepared:
     """texgraph's standalone shader as ``render --backend gl`` draws it."""
 
@@ -289,16 +252,6 @@ class Prepared:
 
     def release(self) -> None:
         self.frame.release()
-
-
-def interleaved(shaders, runs: int = GL_RUNS) -> list[float]:
-    times = [[] for _ in shaders]
-    for _ in range(runs):
-        for s, out in zip(shaders, times):
-            t0 = time.perf_counter()
-            s.draw()
-            out.append(time.perf_counter() - t0)
-    return [statistics.median(t) for t in times]
 
 
 def _mx_texture(ctx, path: Path, channels: int):
@@ -345,12 +298,12 @@ def run() -> str:
     mx_code, mx_gen = m.generate(mx_out)
     tg_gen = _tg_generation(FBM_SOURCE, None)
     tg_fn = generate(fbm_graph, "glsl330").code
-    same = [Drawn(ctx, tg_fbm_same_main(fbm_graph)), Drawn(ctx, mx_fbm_same_main(mx_code))]
-    mx_uniforms = Drawn(ctx, mx_with_fragment_inputs(mx_code))
+    same = [ShaderFrame(ctx, tg_fbm_same_main(fbm_graph), SIZE), ShaderFrame(ctx, mx_fbm_same_main(mx_code), SIZE)]
+    mx_uniforms = ShaderFrame(ctx, mx_with_fragment_inputs(mx_code), SIZE)
     tg_own = Prepared(fbm_graph)
     shaders = same + [mx_uniforms, tg_own]
     try:
-        a, b, c = same[0].image(), same[1].image(), mx_uniforms.image()
+        a, b, c = same[0].rgba(), same[1].rgba(), mx_uniforms.rgba()
         for name, img in (("texgraph", a), ("MaterialX", b)):
             if not (np.isfinite(img).all() and float(np.std(img[:, :, 0])) > 0.01):
                 raise SystemExit(f"{name}'s fBm image is flat or not finite")
@@ -360,7 +313,7 @@ def run() -> str:
         own = tg_own.image()[::-1, :, 0]
         if float(np.max(np.abs(own - a[:, :, 0]))) > 1e-6:
             raise SystemExit("texgraph's function form and its standalone shader compute different fBm images")
-        t_tg, t_mx, t_mxu, t_own = interleaved(shaders)
+        t_tg, t_mx, t_mxu, t_own = interleaved(shaders, GL_RUNS)
     finally:
         for s in shaders:
             s.release()
@@ -392,12 +345,12 @@ def run() -> str:
         if path == brick:
             textures = {"bricks_file": _mx_texture(ctx, ROOT / "examples" / "textures" / "brick_albedo.png", 3),
                         "grain_file": _mx_texture(ctx, ROOT / "examples" / "textures" / "detail.png", 1)}
-        pair = [Prepared(graph), Drawn(ctx, mx_with_fragment_inputs(code), textures)]
+        pair = [Prepared(graph), ShaderFrame(ctx, mx_with_fragment_inputs(code), SIZE, textures)]
         try:
-            for name, img in (("texgraph", pair[0].image()), ("MaterialX", pair[1].image())):
+            for name, img in (("texgraph", pair[0].image()), ("MaterialX", pair[1].rgba())):
                 if not (np.isfinite(img).all() and float(np.std(img[..., 0])) > 0.005):
                     raise SystemExit(f"{name}'s image of {path.name} is flat or not finite")
-            t_a, t_b = interleaved(pair)
+            t_a, t_b = interleaved(pair, GL_RUNS)
         finally:
             for s in pair:
                 s.release()

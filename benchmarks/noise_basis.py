@@ -25,8 +25,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from common import emit, median_time, ms, table
-from fbm import Shader  # a shader drawn over the whole target (its uniform tg_zero stays GL's 0)
+from common import ShaderFrame, emit, median_time, ms, table  # (a shader's uniform tg_zero stays GL's 0)
 
 from texgraph.backends import gl, interp
 from texgraph.backends.glsl import generate
@@ -68,14 +67,12 @@ def gl_times() -> tuple[dict, dict, str]:
     """Median frame time per (point, shader), and per point the largest difference between the
     2D-bake forms (constant z and uniform z) of each texgraph basis."""
     ctx = gl.context()
-    target = ctx.texture((SIZE, SIZE), 4, dtype="f4")
-    fbo = ctx.framebuffer(color_attachments=[target])
     bodies = {"MaterialX fractal3d": (_materialx_library(), "mx_fractal3d_noise_float(p, 6, 2.0, 0.5)")}
     bodies.update({f"texgraph fbm, basis: {b}": (_texgraph_fbm(b), "tg_out_h(p)") for b in BASES})
-    draws = {(pt, name): Shader(ctx, _shader(body, call, expr), fbo)
+    draws = {(pt, name): ShaderFrame(ctx, _shader(body, call, expr), SIZE)
              for pt, (expr, _) in POINTS.items() for name, (body, call) in bodies.items()}
     try:
-        same = {name: float(np.max(np.abs(draws[("2D bake", name)].image() - draws[("2D, z from a uniform", name)].image())))
+        same = {name: float(np.max(np.abs(draws[("2D bake", name)].rgba() - draws[("2D, z from a uniform", name)].rgba())))
                 for name in bodies}
         times: dict = {k: [] for k in draws}
         ratios: dict = {k: [] for k in draws}
@@ -93,8 +90,6 @@ def gl_times() -> tuple[dict, dict, str]:
     finally:
         for d in draws.values():
             d.release()
-        fbo.release()
-        target.release()
     return ({k: float(np.median(v)) for k, v in times.items()}, {k: float(np.median(v)) for k, v in ratios.items()},
             same)
 

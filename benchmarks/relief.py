@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from common import ROOT, emit, median_time, ms, table
+from common import ROOT, emit, interleaved, median_time, ms, table
 
 from texgraph.backends import gl, interp
 from texgraph.pipeline import compile_text
@@ -214,16 +214,10 @@ def gl_times_at(graphs: list, w: int, h: int) -> list[float]:
     try:
         for f in frames:
             f.draw()  # llvmpipe compiles the shader on the first draw
-        times: list[list[float]] = [[] for _ in frames]
-        for _ in range(GL_RUNS):
-            for k, f in enumerate(frames):
-                t0 = time.perf_counter()
-                f.draw()
-                times[k].append(time.perf_counter() - t0)
+        return interleaved(frames, GL_RUNS)
     finally:
         for f in frames:
             f.release()
-    return [sorted(t)[len(t) // 2] for t in times]
 
 
 def plot(points: dict) -> None:

@@ -66,7 +66,7 @@ def main() -> int:
                       f"{'same bytes' if same else 'DIFFERENT'}", file=sys.stderr, flush=True)
             for p in one.iterdir():
                 p.unlink()
-    print(f"| size | how | seconds | peak RSS (MiB) | vs 1024² |\n|---|---|---:|---:|---:|")
+    print("| size | how | seconds | peak RSS (MiB) | vs 1024² |\n|---|---|---:|---:|---:|")
     for size, how, seconds, rss in rows:
         ratio = f"{rss / base:.2f}×" if base else "–"
         print(f"| {size}² | {how} | {seconds:.1f} | {rss:.0f} | {ratio} |")

@@ -62,23 +62,9 @@ def _ir(tg: str, name: str) -> str:
     an exported document's reading need not keep, while every op, argument, attribute, type, output,
     param default and range and texture setting must be the same."""
     g = compile_text(tg, name).graph
-    number: dict[int, int] = {}
-
-    def visit(root: int) -> None:
-        stack = [(root, False)]
-        while stack:
-            nid, ready = stack.pop()
-            if nid in number:
-                continue
-            if ready:
-                number[nid] = len(number)
-                continue
-            stack.append((nid, True))
-            stack.extend((a, False) for a in reversed(g.nodes[nid].args) if a not in number)
-    for nid in g.outputs.values():
-        visit(nid)
+    number = {nid: k for k, nid in enumerate(g.depth_first(g.outputs.values()))}
     lines = []
-    for nid in sorted(number, key=number.get):
+    for nid in number:  # (in depth-first order)
         n = g.nodes[nid]
         attrs = " ".join(f"{k}={v}" for k, v in n.attrs)
         lines.append(f"%{number[nid]} = {n.op}({', '.join(f'%{number[a]}' for a in n.args)}) {{{attrs}}} : {n.type}")

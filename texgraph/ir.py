@@ -130,6 +130,27 @@ class Graph:
             stack.extend(self.nodes[nid].args)
         return seen
 
+    def depth_first(self, roots) -> list[int]:
+        """The nodes ``roots`` reach in depth-first post-order (the roots in turn, each node's
+        arguments left to right, a node after its arguments): a topological order in which each
+        value comes close to its first use."""
+        order: list[int] = []
+        done: set[int] = set()
+        for root in roots:
+            stack = [(root, 0)]
+            while stack:
+                nid, k = stack.pop()
+                args = self.nodes[nid].args
+                while k < len(args) and args[k] in done:
+                    k += 1
+                if k < len(args):
+                    stack.append((nid, k + 1))
+                    stack.append((args[k], 0))
+                elif nid not in done:
+                    done.add(nid)
+                    order.append(nid)
+        return order
+
     def used_params(self) -> list[str]:
         """Params read by a node, in declaration order."""
         read = {n.attr("name") for n in self.nodes if n.op == "param"}

@@ -73,26 +73,6 @@ _INLINE = ("const", "input", "param")
 REUSE_AFTER = 512
 
 
-def _depth_first(graph: Graph, root: int) -> list[int]:
-    """The nodes ``root`` reaches in depth-first post-order (arguments left to right, each node
-    after its arguments): a topological order in which a value is computed close to its use."""
-    order: list[int] = []
-    done: set[int] = set()
-    stack = [(root, 0)]
-    while stack:
-        nid, k = stack.pop()
-        args = graph.nodes[nid].args
-        while k < len(args) and args[k] in done:
-            k += 1
-        if k < len(args):
-            stack.append((nid, k + 1))
-            stack.append((args[k], 0))
-        elif nid not in done:
-            done.add(nid)
-            order.append(nid)
-    return order
-
-
 @dataclass
 class _FunctionBody:
     lines: list[str] = field(default_factory=list)
@@ -218,7 +198,7 @@ class Emitter:
         nodes = [g.nodes[i] for i in live]
         reuse = sum(n.op not in _INLINE for n in nodes) > REUSE_AFTER
         if reuse:  # each value computed just before its first user needs it: few live at once
-            nodes = [g.nodes[i] for i in _depth_first(g, root)]
+            nodes = [g.nodes[i] for i in g.depth_first([root])]
         last_use = {a: pos for pos, n in enumerate(nodes) for a in n.args} if reuse else {}
         free: dict[str, list[str]] = {}  # per GLSL type, variables whose values are dead
         for pos, n in enumerate(nodes):

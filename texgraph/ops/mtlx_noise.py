@@ -119,16 +119,38 @@ def _channels(h: np.ndarray, vector: bool) -> list[np.ndarray]:
     return [(h >> _U32(k)) & _U32(0xFF) for k in (0, 8, 16)]
 
 
-def perlin2(p: np.ndarray, vector: bool = False) -> np.ndarray:
-    """``mx_perlin_noise_float(vec2)`` (or ``_vec3`` with ``vector``), in the dtype of ``p``."""
-    dt = p.dtype.type
+_CORNERS3 = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (1, 1, 0), (0, 0, 1), (1, 0, 1), (0, 1, 1), (1, 1, 1)]
+
+
+def _lattice2(p: np.ndarray):
+    """p's cell corners' hashes (in bilerp's order) and the offsets f and f − 1 per axis."""
     c, f = cells(p)
     X, Y = c[..., 0], c[..., 1]
-    fx, fy = f[..., 0], f[..., 1]
     one = _U32(1)
     with np.errstate(over="ignore"):
         hs = [hash_int(X, Y), hash_int(X + one, Y), hash_int(X, Y + one), hash_int(X + one, Y + one)]
-    gx, gy = fx - dt(1.0), fy - dt(1.0)
+    fx, fy = f[..., 0], f[..., 1]
+    one_f = p.dtype.type(1.0)
+    return hs, (fx, fy), (fx - one_f, fy - one_f)
+
+
+def _lattice3(p: np.ndarray):
+    """p's cell corners' hashes (in trilerp's order, :data:`_CORNERS3`) and the offsets f and
+    f − 1 per axis."""
+    c, f = cells(p)
+    X, Y, Z = c[..., 0], c[..., 1], c[..., 2]
+    one = _U32(1)
+    with np.errstate(over="ignore"):
+        hs = [hash_int(X + one * _U32(i), Y + one * _U32(j), Z + one * _U32(k)) for i, j, k in _CORNERS3]
+    fx, fy, fz = f[..., 0], f[..., 1], f[..., 2]
+    one_f = p.dtype.type(1.0)
+    return hs, (fx, fy, fz), (fx - one_f, fy - one_f, fz - one_f)
+
+
+def perlin2(p: np.ndarray, vector: bool = False) -> np.ndarray:
+    """``mx_perlin_noise_float(vec2)`` (or ``_vec3`` with ``vector``), in the dtype of ``p``."""
+    dt = p.dtype.type
+    hs, (fx, fy), (gx, gy) = _lattice2(p)
     u, v = fade(fx), fade(fy)
     out = []
     for k in range(3 if vector else 1):
@@ -142,14 +164,8 @@ def perlin2(p: np.ndarray, vector: bool = False) -> np.ndarray:
 def perlin3(p: np.ndarray, vector: bool = False) -> np.ndarray:
     """``mx_perlin_noise_float(vec3)`` (or ``_vec3`` with ``vector``), in the dtype of ``p``."""
     dt = p.dtype.type
-    c, f = cells(p)
-    X, Y, Z = c[..., 0], c[..., 1], c[..., 2]
-    fx, fy, fz = f[..., 0], f[..., 1], f[..., 2]
-    one = _U32(1)
-    corners = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (1, 1, 0), (0, 0, 1), (1, 0, 1), (0, 1, 1), (1, 1, 1)]
-    with np.errstate(over="ignore"):
-        hs = [hash_int(X + one * _U32(i), Y + one * _U32(j), Z + one * _U32(k)) for i, j, k in corners]
-    gx, gy, gz = fx - dt(1.0), fy - dt(1.0), fz - dt(1.0)
+    hs, (fx, fy, fz), (gx, gy, gz) = _lattice3(p)
+    corners = _CORNERS3
     u, v, w = fade(fx), fade(fy), fade(fz)
     out = []
     for ch in range(3 if vector else 1):
@@ -187,14 +203,8 @@ def perlin2_d(p: np.ndarray, dp: np.ndarray, vector: bool = False) -> np.ndarray
     """The change of :func:`perlin2` along ``dp`` (its Jacobian times dp): each corner's gradient
     term is linear in the offset, so its change is the same gradient of dp."""
     dt = p.dtype.type
-    c, f = cells(p)
-    X, Y = c[..., 0], c[..., 1]
-    fx, fy = f[..., 0], f[..., 1]
+    hs, (fx, fy), (gx, gy) = _lattice2(p)
     ex, ey = dp[..., 0], dp[..., 1]
-    one = _U32(1)
-    with np.errstate(over="ignore"):
-        hs = [hash_int(X, Y), hash_int(X + one, Y), hash_int(X, Y + one), hash_int(X + one, Y + one)]
-    gx, gy = fx - dt(1.0), fy - dt(1.0)
     offsets = [(fx, fy), (gx, fy), (fx, gy), (gx, gy)]
     out = []
     for k in range(3 if vector else 1):
@@ -208,15 +218,9 @@ def perlin2_d(p: np.ndarray, dp: np.ndarray, vector: bool = False) -> np.ndarray
 def perlin3_d(p: np.ndarray, dp: np.ndarray, vector: bool = False) -> np.ndarray:
     """The change of :func:`perlin3` along ``dp``."""
     dt = p.dtype.type
-    c, f = cells(p)
-    X, Y, Z = c[..., 0], c[..., 1], c[..., 2]
-    fx, fy, fz = f[..., 0], f[..., 1], f[..., 2]
+    hs, (fx, fy, fz), (gx, gy, gz) = _lattice3(p)
+    corners = _CORNERS3
     ex, ey, ez = dp[..., 0], dp[..., 1], dp[..., 2]
-    one = _U32(1)
-    corners = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (1, 1, 0), (0, 0, 1), (1, 0, 1), (0, 1, 1), (1, 1, 1)]
-    with np.errstate(over="ignore"):
-        hs = [hash_int(X + one * _U32(i), Y + one * _U32(j), Z + one * _U32(k)) for i, j, k in corners]
-    gx, gy, gz = fx - dt(1.0), fy - dt(1.0), fz - dt(1.0)
     out = []
     for ch in range(3 if vector else 1):
         h = [_channels(x, vector)[ch] for x in hs]
